@@ -127,7 +127,13 @@ def run(
     characteristics: Annotated[
         bool, typer.Option(help="Instead: print the plant's characteristics for --vehicle.")
     ] = False,
-    jobs: Annotated[int, typer.Option(help="Worker processes for a suite (1: serial).", min=1)] = 1,
+    jobs: Annotated[
+        int | None, typer.Option(help="Worker processes for a suite (default: all cores; 1: serial).", min=1)
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(help="Run the suite on this Dask scheduler (tcp://HOST:PORT) instead; needs esp[dask]."),
+    ] = None,
 ) -> None:
     """Run a maneuver or a suite into the results store and print a KPI table."""
     from .bundled import resolve_vehicle
@@ -140,14 +146,15 @@ def run(
             for line in run_demo(resolve_vehicle(vehicle or "bmw_530i_e60")):
                 typer.echo(line)
             return
+        from .parallel import default_jobs
+
         path = resolve_maneuver(target or "seed_reproduction")
-
-        def progress(done: int, total: int) -> None:
-            typer.echo(f"\r{done}/{total} specifications", nl=done == total, err=True)
-
-        show = progress if sys.stderr.isatty() else None  # a progress line for people, not for logs
-        for line in run_target(path, vehicle, esp, store, force, jobs, show):
+        show = sys.stderr if sys.stderr.isatty() else None  # a progress bar for people, not for logs
+        for line in run_target(path, vehicle, esp, store, force, jobs or default_jobs(), show, scheduler):
             typer.echo(line)
+    except KeyboardInterrupt:
+        typer.echo("\ninterrupted: the runs written so far are whole; run again to finish the rest", err=True)
+        raise typer.Exit(code=130) from None
     except (InputError, OSError) as exc:
         _fail(exc)
     except RuntimeError as exc:  # a characteristic run that diverged: say so, no traceback

@@ -14,6 +14,9 @@ class InputError(Exception):
         self.reason = reason
         super().__init__(self.message)
 
+    def __reduce__(self):  # rebuilt from its three parts in the parent of a worker process
+        return (type(self), (self.path, self.field, self.reason))
+
     @property
     def message(self) -> str:
         where = self.path or "<input>"

@@ -19,14 +19,17 @@ import json
 import math
 from dataclasses import dataclass, field, replace
 from datetime import UTC, datetime
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from pydantic import ValidationError
 
 from . import __version__, metrics, store
 from .bundled import bundled_dir, resolve_vehicle
 from .characteristics import single_track
+from .config import sampling
 from .config.loader import read_yaml, validate
 from .config.maneuver import LANE_CHANGES, Maneuver, Suite
 from .driver.path import DriverParams
@@ -37,7 +40,7 @@ from .maneuvers import courses, signals
 from .road import patch, split_mu_patches
 from .simulate import STATUS_OK, STEER_PATH, STEER_PRESCRIBED, EspLoop, actuation_array, no_esp, run_loop
 from .vehicle import signals as s
-from .vehicle.model import initial_state, load_vehicle
+from .vehicle.model import build_plant, initial_state, load_vehicle
 
 DT = 1e-3  # plant step, s
 VARIANTS = ("none", "direct", "duisburg", "improved", "redesigned")
@@ -58,6 +61,8 @@ class RunSpec:
     variant: str = "none"
     suite: str | None = None
     esp_overrides: tuple = ()  # ((name, value), ...) over the vehicle file's esp section
+    vehicle_overrides: tuple = ()  # ((dotted path, SI value), ...): a Monte Carlo sample's car
+    sample: int | None = None  # the Monte Carlo sample's index
 
 
 @dataclass
@@ -117,7 +122,7 @@ def check_variant(variant: str, where: Path | str | None, field_name: str) -> No
 def validate_spec(spec: RunSpec) -> None:
     """Checks that need the vehicle: the cone layout fits the road, patches touch the course."""
     m, where = spec.maneuver, spec.maneuver_file
-    vehicle, _ = load_vehicle(spec.vehicle_file)
+    vehicle, _ = spec_vehicle(spec)
     y_range = (-10.0, 10.0)
     x_range = (0.0, m.speed * (m.duration or 30.0))
     if m.type in LANE_CHANGES:
@@ -181,20 +186,55 @@ def _plan(target: Path, vehicle: str | None = None, variant: str | None = None) 
         for grid_maneuver in _grid(base, suite):
             for overrides in _esp_grid(suite):
                 tags = ", ".join(f"{k} {v / 1e3:g} kN m" for k, v in overrides)
-                tagged = grid_maneuver.model_copy(update={"name": f"{grid_maneuver.name} [{tags}]"})
                 for vehicle_file in vehicle_files:
-                    for v in variants:
-                        if v == "none":  # the ESP grid does not apply: one run
-                            spec = RunSpec(vehicle_file, grid_maneuver, path, v, suite.name)
-                        else:
-                            spec = RunSpec(
-                                vehicle_file, tagged if overrides else grid_maneuver, path, v, suite.name, overrides
-                            )
-                        key = (str(vehicle_file), spec.maneuver.model_dump_json(), v, overrides if v != "none" else ())
-                        if key not in seen:
-                            seen.add(key)
-                            specs.append(spec)
+                    for sample, maneuver, car in _samples(suite, target, grid_maneuver, vehicle_file):
+                        tagged = maneuver.model_copy(update={"name": f"{maneuver.name} [{tags}]"})
+                        for v in variants:
+                            if v == "none":  # the ESP grid does not apply: one run
+                                spec = RunSpec(vehicle_file, maneuver, path, v, suite.name, (), car, sample)
+                            else:
+                                spec = RunSpec(vehicle_file, tagged if overrides else maneuver, path, v, suite.name,
+                                               overrides, car, sample)  # fmt: skip
+                            key = (str(vehicle_file), spec.maneuver.model_dump_json(), v,
+                                   overrides if v != "none" else (), car)  # fmt: skip
+                            if key not in seen:
+                                seen.add(key)
+                                specs.append(spec)
     return specs
+
+
+def _samples(suite: Suite, where: Path, maneuver: Maneuver, vehicle_file: Path):
+    """(sample index, maneuver, vehicle overrides) for each Monte Carlo sample; one
+    (None, maneuver, ()) without a monte_carlo section."""
+    mc = suite.monte_carlo
+    if mc is None:
+        yield None, maneuver, ()
+        return
+    draws = _draws(mc.model_dump_json())
+    nominal, _ = load_vehicle(vehicle_file)
+    for k in range(mc.samples):
+        picks = {"vehicle": [], "maneuver": []}
+        for j, d in enumerate(mc.parameters):
+            root, rest = d.parameter.split(".", 1)
+            picks[root].append((rest, d.mode, float(draws[k, j]), j))
+        try:
+            sampled_m, _ = sampling.apply(maneuver, [a[:3] for a in picks["maneuver"]])
+            _, car = sampling.apply(nominal, [a[:3] for a in picks["vehicle"]])
+        except ValidationError as exc:
+            first = exc.errors(include_url=False)[0]
+            reason = str(first["msg"]).removeprefix("Value error, ")
+            field_name = ".".join(str(x) for x in first["loc"])
+            raise InputError(
+                where, "monte_carlo.parameters",
+                f"sample {k} gives a {'vehicle' if picks['vehicle'] else 'maneuver'} the schema refuses "
+                f"({field_name}: {reason}); narrow the distribution or clip it",
+            ) from None  # fmt: skip
+        yield k, sampled_m, tuple(sorted(car.items()))
+
+
+@lru_cache(maxsize=8)
+def _draws(mc_json: str) -> np.ndarray:
+    return sampling.draw(sampling.MonteCarlo.model_validate_json(mc_json))
 
 
 def _esp_grid(suite: Suite) -> list[tuple]:
@@ -245,8 +285,32 @@ def _file_digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def vehicle_fingerprint(vehicle_file: Path) -> dict:
-    vehicle, _ = load_vehicle(vehicle_file)
+def spec_vehicle(spec: RunSpec):
+    """(vehicle, plant) the run simulates: the file's, with a Monte Carlo sample's values set."""
+    if not spec.vehicle_overrides:
+        return load_vehicle(spec.vehicle_file)
+    file = Path(spec.vehicle_file).resolve()
+    return _sampled_vehicle(str(file), file.stat().st_mtime, spec.vehicle_overrides)
+
+
+@lru_cache(maxsize=64)
+def _sampled_vehicle(file: str, mtime: float, overrides: tuple):
+    nominal, _ = load_vehicle(file)
+    vehicle, _ = sampling.apply(nominal, [(path, "absolute", value) for path, value in overrides])
+    return vehicle, build_plant(vehicle, Path(file))
+
+
+def controller_vehicle(spec: RunSpec):
+    """(vehicle, plant) the ESP is built from: the nominal car (a control unit is calibrated
+    on it, not on the sampled one), with the sampled car's esp section (its own parameters)."""
+    nominal, plant = load_vehicle(spec.vehicle_file)
+    if not spec.vehicle_overrides:
+        return nominal, plant
+    return nominal.model_copy(update={"esp": spec_vehicle(spec)[0].esp}), plant
+
+
+def vehicle_fingerprint(vehicle_file: Path, overrides: tuple = ()) -> dict:
+    vehicle, _ = spec_vehicle(RunSpec(vehicle_file, None, None, vehicle_overrides=overrides))
     from .config.vehicle import tyre_path
 
     return {
@@ -277,9 +341,9 @@ def run_id(spec: RunSpec, details: dict) -> str:
     """Content hash of the resolved configuration of one run."""
     payload = {
         "table": _table_digest(spec) if spec.variant == "redesigned" else None,
-        "vehicle": _without_esp(vehicle_fingerprint(spec.vehicle_file))
+        "vehicle": _without_esp(vehicle_fingerprint(spec.vehicle_file, spec.vehicle_overrides))
         if spec.variant == "none"
-        else vehicle_fingerprint(spec.vehicle_file),
+        else vehicle_fingerprint(spec.vehicle_file, spec.vehicle_overrides),
         "maneuver": spec.maneuver.model_dump(mode="json"),
         "variant": spec.variant,
         "esp_overrides": list(spec.esp_overrides),
@@ -593,6 +657,7 @@ def _row(spec: RunSpec, vehicle, run: str, status: str, details: dict, config: d
         "series": details.get("series"),
         "amplitude_deg": math.degrees(details["amplitude"]) if "amplitude" in details else None,
         "direction": details.get("direction"),
+        "sample": spec.sample,
         "created_utc": datetime.now(UTC),
         "tool_version": __version__,
         "config_json": json.dumps(config, sort_keys=True, default=float),
@@ -631,8 +696,11 @@ def _single(
         "plant_step_s": DT,
         "esp": None if spec.variant == "none" else esp_params(spec, vehicle).model_dump(mode="json"),
     }
+    if spec.sample is not None:
+        config["monte_carlo"] = {"sample": spec.sample, "vehicle": dict(spec.vehicle_overrides)}
     rows = (setup.actuation.shape[0] + out_every - 1) // out_every
-    esp = esp_loop(spec, vehicle, plant, rows)
+    esp_vehicle, esp_plant = controller_vehicle(spec)
+    esp = esp_loop(spec, esp_vehicle, esp_plant, rows)
     if esp.every > 0:
         config["esp"]["characteristic_speed_used"] = esp.params.v_ch
     try:
@@ -641,7 +709,8 @@ def _single(
         status = _status(code, ts, setup)
         row = _row(spec, vehicle, run, status, details, config)
         row.update(metrics.general_metrics(ts))
-        row.update(esp_metrics(ts, vehicle, plant, esp.params.v_ch if esp.every > 0 else _v_ch(vehicle, plant)))
+        v_ch = esp.params.v_ch if esp.every > 0 else _v_ch(esp_vehicle, esp_plant)
+        row.update(esp_metrics(ts, esp_vehicle, esp_plant, v_ch))  # judged against the nominal car's reference
         row.update(compute(ts, status))
     except (ArithmeticError, ValueError, IndexError) as exc:  # a run that cannot be evaluated
         ts = to_timeseries(np.zeros((0, s.N_SENSOR)), run)
@@ -653,7 +722,7 @@ def _single(
 
 def execute(spec: RunSpec, store_dir: Path | None, force: bool = False) -> list[RunResult]:
     """All runs of one spec (a series gives several), in order."""
-    vehicle, plant = load_vehicle(spec.vehicle_file)
+    vehicle, plant = spec_vehicle(spec)
     m = spec.maneuver
     if m.type in LANE_CHANGES:
         setup = setup_lane_change(spec, vehicle, plant)
@@ -739,12 +808,25 @@ def _sis_runs(spec, vehicle, plant, keys, store_dir, force):
     return out
 
 
+NO_A = "not run: the slowly increasing steer found no A (a_y never reached 0.3 g)"
+
+
 def _sis_a(spec, vehicle, plant, store_dir, force, keys=None):
+    """(A in rad, the SIS runs); A is None when no run reached 0.3 g (a low-mu road, a
+    spin): the SIS runs are then stored with that verdict and the amplitudes built on A
+    are not run, and the suite goes on."""
     keys = keys or spec.maneuver.sis
     runs = _sis_runs(spec, vehicle, plant, keys, store_dir, force)
     values = [a for _, a in runs if math.isfinite(a)]
     if not values:
-        raise InputError(spec.maneuver_file, "sis", "the slowly increasing steer found no A (a_y never reached 0.3 g)")
+        for result, _ in runs:
+            if result.row.get("series_verdict") != NO_A:
+                result.row["series_verdict"] = NO_A
+                if store_dir is not None:
+                    frame = result.timeseries if not result.skipped else store.read_timeseries(
+                        store_dir, [result.row["run_id"]])  # fmt: skip
+                    store.write_run(store_dir, result.row, frame)
+        return None, [r for r, _ in runs]
     return float(np.mean(np.abs(values))), [r for r, _ in runs]
 
 
@@ -760,6 +842,8 @@ def _resolve_amplitude(rule, a_sis: float | None, where, field_name) -> float:
 def _swd_series(spec, vehicle, plant, store_dir, force):
     m = spec.maneuver
     a_sis, results = _sis_a(spec, vehicle, plant, store_dir, force)
+    if a_sis is None:
+        return results
     if m.amplitudes == "series":
         amplitudes = list(signals.swd_amplitudes(a_sis))
     else:
@@ -801,6 +885,8 @@ def _open_loop_runs(spec, vehicle, plant, store_dir, force):
         rules = [("A", 6.5)]
     if any(kind == "A" for kind, _ in rules):
         a_sis, results = _sis_a(spec, vehicle, plant, store_dir, force)
+        if a_sis is None:
+            return results
     directions = _directions(m.direction)
     for direction in directions:
         if m.type == "steady_circle":
@@ -903,12 +989,14 @@ def kpi_table(rows: list[dict]) -> list[str]:
         by_type.setdefault(row["maneuver_type"], []).append(row)
     for kind, group in by_type.items():
         metric_names = KPI_COLUMNS.get(kind, ())
-        head = ["maneuver", "vehicle", "variant", "dir", "amp_deg", "status", *metric_names, "verdict"]
+        sampled = any(r.get("sample") is not None for r in group)  # a Monte Carlo suite: which car, which road
+        extra = ("sample", "mu", "speed_mps") if sampled else ()
+        head = ["maneuver", "vehicle", "variant", *extra, "dir", "amp_deg", "status", *metric_names, "verdict"]
         body = [
             [
-                str(r["maneuver"])[:40], str(r["vehicle"])[:24], r["variant"], _fmt(r.get("direction")),
-                _fmt(r.get("amplitude_deg")), r["status"], *(_fmt(r.get(k)) for k in metric_names),
-                _fmt(r.get("series_verdict")),
+                str(r["maneuver"])[:40], str(r["vehicle"])[:24], r["variant"], *(_fmt(r.get(k)) for k in extra),
+                _fmt(r.get("direction")), _fmt(r.get("amplitude_deg")), r["status"],
+                *(_fmt(r.get(k)) for k in metric_names), _fmt(r.get("series_verdict")),
             ]
             for r in group
         ]  # fmt: skip
@@ -919,10 +1007,17 @@ def kpi_table(rows: list[dict]) -> list[str]:
     return lines
 
 
-def _execute_rows(args: tuple) -> list[tuple[dict, bool]]:
-    """Worker of a parallel suite: one spec's rows (the timeseries stay in the store)."""
+def execute_rows(args: tuple) -> list[tuple[dict, bool]]:
+    """Worker of a suite: one spec's rows (the timeseries stay in the store), each with
+    whether it was already stored."""
     spec, store_dir, force = args
     return [(result.row, result.skipped) for result in execute(spec, store_dir, force)]
+
+
+def _absolute(spec: RunSpec) -> RunSpec:
+    """Paths a worker on another machine (or in another folder) can open."""
+    maneuver_file = Path(spec.maneuver_file).resolve() if spec.maneuver_file is not None else None
+    return replace(spec, vehicle_file=Path(spec.vehicle_file).resolve(), maneuver_file=maneuver_file)
 
 
 def run_target(
@@ -933,36 +1028,30 @@ def run_target(
     force: bool,
     jobs: int = 1,
     progress=None,
+    scheduler: str | None = None,
 ) -> list[str]:
     """``esp run``: plan, execute into the store, and return the KPI table's lines.
 
-    ``jobs > 1`` runs the specifications in that many processes; each writes its own runs
-    atomically, so the store is the same as a serial run's (same run ids, same metrics).
-    ``progress(done, total)`` is called after each specification.
+    ``jobs > 1`` runs the specifications in that many processes, ``scheduler`` (a Dask
+    scheduler address) on a cluster; each run is written atomically by whoever ran it, so
+    the store is the same as a serial run's (same run ids, same metrics). ``progress`` is
+    a text stream for the progress bar, or None.
     """
+    from .parallel import Progress, run_all
+
     if store_dir.exists() and not store_dir.is_dir():
         raise InputError(store_dir, "--store", "exists and is not a folder")
-    specs = plan(target, vehicle, variant)
+    store_dir = store_dir.resolve()
+    specs = [_absolute(spec) for spec in plan(target, vehicle, variant)]
     if store_dir.exists():
         store.clean_temporaries(store_dir)
     for spec in specs:  # read-only table files are made before the workers start
         if spec.variant == "redesigned":
             _table_digest(spec)
-    outcomes: list[list[tuple[dict, bool]]] = []
-    if jobs > 1 and len(specs) > 1:
-        from concurrent.futures import ProcessPoolExecutor
-
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            for k, rows in enumerate(pool.map(_execute_rows, [(sp, store_dir, force) for sp in specs])):
-                outcomes.append(rows)
-                if progress:
-                    progress(k + 1, len(specs))
-    else:
-        for k, spec in enumerate(specs):
-            outcomes.append(_execute_rows((spec, store_dir, force)))
-            if progress:
-                progress(k + 1, len(specs))
+    bar = Progress(len(specs), progress)
+    outcomes = run_all(execute_rows, [(spec, store_dir, force) for spec in specs], jobs, scheduler, bar)
     rows = [row for block in outcomes for row, _ in block]
     skipped = sum(flag for block in outcomes for _, flag in block)
-    header = f"{len(rows)} runs ({skipped} already in the store) -> {store_dir}"
+    failures = sum(row["status"] in ("failed", "diverged") for row in rows)
+    header = f"{len(rows)} runs ({skipped} already in the store, {failures} failed or diverged) -> {store_dir}"
     return [header, *kpi_table(rows)]

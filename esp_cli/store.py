@@ -106,6 +106,7 @@ ID_COLUMNS: dict[str, pa.DataType] = {
     "amplitude_deg": pa.float64(),
     "direction": pa.string(),
     "series_verdict": pa.string(),
+    "sample": pa.int64(),  # Monte Carlo sample index (null outside a Monte Carlo suite)
     "created_utc": pa.timestamp("us", tz="UTC"),
     "tool_version": pa.string(),
     "config_json": pa.string(),

@@ -41,6 +41,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BeforeValidator, Field, model_validator
 
 from .base import Q, QList, Strict, Text
+from .sampling import MonteCarlo
 from .units import parse_quantity
 
 ManeuverType = Literal[
@@ -65,7 +66,10 @@ _A_RULE = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+))\s*A\s*$")
 
 
 def _amplitude(value: Any) -> tuple[str, float]:
-    """('A', k) for "k A", ('rad', angle) for an angle."""
+    """('A', k) for "k A", ('rad', angle) for an angle (a resolved pair is taken as it is, so
+    that a dumped maneuver validates again; YAML cannot write a tuple)."""
+    if isinstance(value, tuple) and len(value) == 2 and value[0] in ("A", "rad"):
+        value = f"{float(value[1])!r} A" if value[0] == "A" else float(value[1])
     if isinstance(value, str):
         match = _A_RULE.match(value)
         if match:
@@ -222,6 +226,7 @@ class Suite(Strict):
     preview: QList("s") | None = None
     m_lim: QList("N m") | None = None  # ESP torque weight, overrides the vehicles' esp.m_lim
     m_th: QList("N m") | None = None  # ESP activation threshold, overrides esp.m_th
+    monte_carlo: MonteCarlo | None = None  # parameter distributions (config/sampling.py)
 
     @model_validator(mode="after")
     def _grid(self) -> Suite:

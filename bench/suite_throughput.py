@@ -1,0 +1,72 @@
+"""Suite throughput: runs per second of a 100-run suite on 1 and on N worker processes.
+
+The suite is the ISO 3888-1 lane change on the BMW over 5 road frictions x 5 entry speeds
+x 4 variants (none, direct, duisburg, redesigned): 100 closed-loop runs of about 13 s
+simulated each, written to a fresh store every time. A timing is the whole ``esp run``
+path in this process (plan, start of the workers, simulation, metrics, Parquet writes),
+after one warm-up run that loads the compiled step loop; 1-core and N-core timings
+alternate so that the machine's load falls on both. Target: N = 2 gives >= 1.8 x the
+1-core figure. Run: ``python bench/suite_throughput.py [--runs N] [--jobs N]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import shutil
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+from esp_cli import runner
+
+SUITE = {
+    "name": "throughput",
+    "maneuvers": ["iso3888_1_100kmh"],
+    "vehicles": ["bmw_530i_e60"],
+    "variants": ["none", "direct", "duisburg", "redesigned"],
+    "mu": [0.6, 0.7, 0.8, 0.9, 1.0],
+    "speed": ["60 km/h", "70 km/h", "80 km/h", "90 km/h", "100 km/h"],
+}
+
+
+def timed(suite: Path, folder: Path, jobs: int) -> tuple[float, int]:
+    shutil.rmtree(folder, ignore_errors=True)
+    t0 = time.perf_counter()
+    lines = runner.run_target(suite, None, None, folder, False, jobs=jobs)
+    wall = time.perf_counter() - t0
+    count = int(lines[0].split(" runs")[0])
+    return wall, count
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 2)
+    args = parser.parse_args()
+    print(f"machine: {platform.machine()} {os.cpu_count()} cores, python {platform.python_version()}")
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        suite = folder / "suite.yaml"
+        suite.write_text(yaml.safe_dump(SUITE))
+        _, count = timed(suite, folder / "warm", 1)  # compilation or cache load, table
+        walls: dict[int, list[float]] = {1: [], args.jobs: []}
+        for _ in range(args.runs):
+            for jobs in (1, args.jobs):
+                wall, n = timed(suite, folder / f"store{jobs}", jobs)
+                assert n == count
+                walls[jobs].append(wall)
+                print(f"  jobs {jobs}: {wall:.2f} s, {n / wall:.1f} runs/s")
+    one, many = statistics.median(walls[1]), statistics.median(walls[args.jobs])
+    print(f"{count} runs; median of {args.runs}:")
+    print(f"  1 process:   {one:.2f} s, {count / one:.1f} runs/s")
+    print(f"  {args.jobs} processes: {many:.2f} s, {count / many:.1f} runs/s")
+    print(f"  speed-up {one / many:.2f}x  [target >= 1.8x on 2 cores]")
+
+
+if __name__ == "__main__":
+    main()

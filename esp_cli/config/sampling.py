@@ -1,0 +1,200 @@
+"""Monte Carlo over parameters: a suite's ``monte_carlo`` section.
+
+.. code-block:: yaml
+
+    monte_carlo:
+      samples: 50          # cars (and roads) drawn
+      seed: 2026           # the same seed gives the same draws on any machine
+      parameters:
+        - {parameter: vehicle.masses.mass, distribution: uniform, mode: factor, low: 0.9, high: 1.1}
+        - {parameter: maneuver.road.mu, distribution: uniform, low: 0.3, high: 1.0}
+        - {parameter: maneuver.speed, distribution: normal, mean: 100 km/h, std: 3 km/h,
+           clip: [90 km/h, 110 km/h]}
+
+``parameter`` is a dotted path to a numeric field of the vehicle file (``vehicle.``) or of
+the maneuver (``maneuver.``), as the schemas name them. ``mode: absolute`` (the default)
+draws the value itself, written with the field's units (or a bare number in its SI
+unit); ``mode: factor`` draws a dimensionless factor on the file's nominal value
+(``0.9 .. 1.1`` is mass ± 10 %). ``uniform`` takes ``low`` and ``high``; ``normal`` takes
+``mean`` and ``std`` and an optional ``clip: [min, max]``.
+
+Sampling: one ``numpy.random.default_rng(seed)`` draws ``samples`` values for each
+parameter in the order listed (column by column), so appending a parameter leaves the
+earlier columns' draws unchanged. Sample ``k`` is the same car for every maneuver,
+vehicle file (as a factor) and variant of the suite: variants are compared on common
+random numbers. A parameter whose section a maneuver does not have (a preview on an
+open-loop maneuver) does not apply to it; identical runs are then run once.
+
+Only the plant is sampled. The ESP, its desired-value table and its reference keep the
+vehicle file's nominal parameters, as a control unit calibrated on the nominal car would.
+"""
+
+from __future__ import annotations
+
+import types
+import typing
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, Field, model_validator
+
+from .base import Strict, Text
+from .units import parse_quantity
+
+ROOTS = ("vehicle", "maneuver")
+
+
+class Distribution(Strict):
+    """One sampled parameter."""
+
+    parameter: Text
+    distribution: Literal["uniform", "normal"]
+    mode: Literal["absolute", "factor"] = "absolute"
+    low: float | str | None = None
+    high: float | str | None = None
+    mean: float | str | None = None
+    std: float | str | None = None
+    clip: list[float | str] | None = None
+
+    @model_validator(mode="after")
+    def _keys(self) -> Distribution:
+        root = self.parameter.split(".", 1)[0]
+        if root not in ROOTS or "." not in self.parameter:
+            raise ValueError(f"parameter {self.parameter!r} must start with 'vehicle.' or 'maneuver.'")
+        need, other = (("low", "high"), ("mean", "std")) if self.distribution == "uniform" else (
+            ("mean", "std"), ("low", "high"))  # fmt: skip
+        for name in need:
+            if getattr(self, name) is None:
+                raise ValueError(f"a {self.distribution} distribution needs '{name}'")
+        for name in other:
+            if getattr(self, name) is not None:
+                raise ValueError(f"'{name}' does not belong to a {self.distribution} distribution")
+        if self.clip is not None and (self.distribution != "normal" or len(self.clip) != 2):
+            raise ValueError("clip is [min, max] and only for a normal distribution")
+        check(self)
+        return self
+
+    @property
+    def unit(self) -> str:
+        """SI unit of the values written (``1`` for a factor)."""
+        return "1" if self.mode == "factor" else field_unit(*_schema_path(self.parameter))
+
+
+class MonteCarlo(Strict):
+    """A suite's parameter distributions."""
+
+    samples: int = Field(ge=1, le=1_000_000)
+    seed: int = Field(ge=0)
+    parameters: list[Distribution] = Field(min_length=1)
+
+
+# --------------------------------------------------------------------------- field look-up
+
+
+def _model_of(annotation: Any) -> type[BaseModel] | None:
+    """The schema class behind an annotation (``Model`` or ``Model | None``), else None."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    if typing.get_origin(annotation) not in (typing.Union, types.UnionType):
+        return None  # a list of sections (road patches) has no single value to sample
+    for arg in typing.get_args(annotation):
+        if isinstance(arg, type) and issubclass(arg, BaseModel):
+            return arg
+    return None
+
+
+def field_unit(schema: type[BaseModel], path: list[str]) -> str:
+    """SI unit of the numeric field at ``path`` in ``schema``; ValueError naming what is wrong."""
+    cls = schema
+    for k, name in enumerate(path):
+        info = cls.model_fields.get(name)
+        if info is None:
+            known = ", ".join(cls.model_fields)
+            raise ValueError(f"{'.'.join(path[: k + 1])!r} is not a field (known here: {known})")
+        if k < len(path) - 1:
+            sub = _model_of(info.annotation)
+            if sub is None:
+                raise ValueError(f"{'.'.join(path[: k + 1])!r} has no fields below it")
+            cls = sub
+            continue
+        unit = (info.description or "").removeprefix("SI unit: ")
+        numeric = info.annotation is float or float in typing.get_args(info.annotation)
+        if not numeric or not (info.description or "").startswith("SI unit: "):
+            raise ValueError(f"{'.'.join(path)!r} is not a numeric quantity")
+        return unit
+    raise ValueError("empty parameter path")
+
+
+def _schema_path(parameter: str) -> tuple[type[BaseModel], list[str]]:
+    from .maneuver import Maneuver  # the schemas import this module
+    from .vehicle import Vehicle
+
+    root, rest = parameter.split(".", 1)
+    return {"vehicle": Vehicle, "maneuver": Maneuver}[root], rest.split(".")
+
+
+def check(d: Distribution) -> None:
+    """The parameter names a numeric field, and the values are quantities of its unit."""
+    unit = d.unit
+    q = {name: parse_quantity(getattr(d, name), unit) for name in ("low", "high", "mean", "std")
+         if getattr(d, name) is not None}  # fmt: skip
+    clip = [parse_quantity(v, unit) for v in d.clip or []]
+    if d.distribution == "uniform" and q["high"] < q["low"]:
+        raise ValueError("high is below low")
+    if clip and clip[1] < clip[0]:
+        raise ValueError("clip: the maximum is below the minimum")
+    if "std" in q and q["std"] < 0:
+        raise ValueError("std must not be negative")
+
+
+def draw(mc: MonteCarlo) -> np.ndarray:
+    """The (samples, parameters) matrix of draws: values in SI, or factors."""
+    rng = np.random.default_rng(mc.seed)
+    columns = []
+    for d in mc.parameters:
+        unit = d.unit
+        if d.distribution == "uniform":
+            columns.append(rng.uniform(parse_quantity(d.low, unit), parse_quantity(d.high, unit), mc.samples))
+        else:
+            values = rng.normal(parse_quantity(d.mean, unit), parse_quantity(d.std, unit), mc.samples)
+            if d.clip is not None:
+                values = np.clip(values, parse_quantity(d.clip[0], unit), parse_quantity(d.clip[1], unit))
+            columns.append(values)
+    return np.column_stack(columns)
+
+
+def _get(obj: Any, path: list[str]) -> Any:
+    for name in path:
+        if obj is None:
+            return None
+        obj = getattr(obj, name)
+    return obj
+
+
+def _set(data: dict, path: list[str], value: float) -> None:
+    for name in path[:-1]:
+        data = data[name]
+    data[path[-1]] = value
+
+
+def apply(obj: BaseModel, assignments: list[tuple[str, str, float]]) -> tuple[BaseModel, dict[str, float]]:
+    """``obj`` with each (parameter path below the root, mode, draw) applied, validated again
+    by its schema; returns it and the values set. A path whose section ``obj`` does not have
+    is left out. Raises pydantic's ValidationError for a value the schema refuses."""
+    data = None
+    applied: dict[str, float] = {}
+    for path_text, mode, value in assignments:
+        path = path_text.split(".")
+        if _get(obj, path[:-1]) is None:
+            continue  # this maneuver has no such section
+        nominal = _get(obj, path)
+        if mode == "factor":
+            if nominal is None:
+                continue
+            value = float(nominal) * value
+        data = data if data is not None else obj.model_dump()
+        _set(data, path, float(value))
+        applied[path_text] = float(value)
+    if data is None:
+        return obj, applied
+    return type(obj).model_validate(data), applied
