@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -130,6 +131,9 @@ def run(
     jobs: Annotated[
         int | None, typer.Option(help="Worker processes for a suite (default: all cores; 1: serial).", min=1)
     ] = None,
+    durable: Annotated[
+        bool, typer.Option(help="fsync every store write, to survive a power cut (slower; sets ESP_STORE_SYNC=1).")
+    ] = False,
     scheduler: Annotated[
         str | None,
         typer.Option(help="Run the suite on this Dask scheduler (tcp://HOST:PORT) instead; needs esp[dask]."),
@@ -147,6 +151,9 @@ def run(
                 typer.echo(line)
             return
         from .parallel import default_jobs
+
+        if durable:
+            os.environ["ESP_STORE_SYNC"] = "1"  # read by every write, in the worker processes too
 
         path = resolve_maneuver(target or "seed_reproduction")
         show = sys.stderr if sys.stderr.isatty() else None  # a progress bar for people, not for logs

@@ -684,7 +684,10 @@ def _single(
     """Simulate one run (unless stored), compute metrics with ``compute(ts, status)``, store it."""
     run = run_id(spec, {k: v for k, v in details.items() if k != "series"})
     if store_dir is not None and not force and store.has_run(store_dir, run):
-        stored = store.read_run(store_dir, run)
+        try:
+            stored = store.read_run(store_dir, run)
+        except InputError:  # unreadable (a power cut without ESP_STORE_SYNC): run it again
+            stored = {"status": "failed"}
         if stored["status"] != "failed":  # a failed run is tried again
             return RunResult(stored, pd.DataFrame(), skipped=True)
     driver = _driver(spec, vehicle, plant)

@@ -14,14 +14,19 @@ starting with ``.`` or ``_``, which readers treat as hidden).
 Atomicity
 ---------
 Each file is written under a temporary name in its final folder (``.<run_id>.<pid>.<token>.tmp``),
-flushed and fsync'ed, then moved into place with :func:`os.replace`, which is atomic on POSIX and
-Windows within one file system; the folder is fsync'ed afterwards so the rename survives a power
-cut. The timeseries is written first and the runs row last, and an existing runs row is removed
-before its timeseries is replaced, so at every instant a runs row implies a complete timeseries
-of that very run; a crash before the final rename simply leaves the run undone and a re-run
-redoes it (``has_run`` is the resume test). A crash can leave a temporary file behind; it never
-matches ``*.parquet`` and starts with ``.``, which pyarrow (and so pandas) skips by default, so no
-reader ever opens one. :func:`clean_temporaries` removes them at the start of a suite.
+then moved into place with :func:`os.replace`, which is atomic on POSIX and Windows within one
+file system: a process that dies (Ctrl-C, kill -9, a lost worker) leaves either the whole file or
+none. With ``ESP_STORE_SYNC=1`` in the environment (``esp run --durable`` sets it) each file is
+also fsync'ed before the rename and the folder after it, so that the store survives a power cut or
+an operating-system crash too; that costs about a quarter of a short run's time on a shared disk,
+and serialises parallel writers, so it is off by default (a run file that a power cut left
+unreadable is run again, not trusted). The timeseries is written first and the runs row last, and
+an existing runs row is removed before its timeseries is replaced, so at every instant a runs row
+implies a complete timeseries of that very run; a crash before the final rename simply leaves the
+run undone and a re-run redoes it (``has_run`` is the resume test). A crash can leave a temporary
+file behind; it never matches ``*.parquet`` and starts with ``.``, which pyarrow (and so pandas)
+skips by default, so no reader ever opens one. :func:`clean_temporaries` removes them at the start
+of a suite.
 
 Fixed schema
 ------------
@@ -346,8 +351,16 @@ def _timeseries_table(run_id: str, frame: pd.DataFrame) -> pa.Table:
     return pa.Table.from_arrays(arrays, names=names)
 
 
+def durable() -> bool:
+    """Whether writes are fsync'ed (``ESP_STORE_SYNC=1``): read at each write, so that worker
+    processes started with the variable follow it."""
+    return os.environ.get("ESP_STORE_SYNC", "0") == "1"
+
+
 def _fsync_dir(folder: Path) -> None:
     # Makes the rename durable on POSIX; Windows cannot open a folder, and there it is not needed.
+    if not durable():
+        return
     try:
         fd = os.open(folder, os.O_RDONLY)
     except OSError:
@@ -368,7 +381,8 @@ def _write_atomic(table: pa.Table, final: Path) -> None:
         with open(tmp, "wb") as fh:
             pq.write_table(table, fh)
             fh.flush()
-            os.fsync(fh.fileno())
+            if durable():
+                os.fsync(fh.fileno())
         os.replace(tmp, final)
     except BaseException:  # Ctrl-C included: leave no temporary behind when we can help it
         tmp.unlink(missing_ok=True)

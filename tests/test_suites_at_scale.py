@@ -275,3 +275,31 @@ def test_hostile_road_runs_are_stored_and_the_suite_goes_on(tmp_path):
     assert runs["status"].notna().all()
     again = cli("run", suite, "--store", tmp_path / "store")
     assert again.returncode == 0 and again.stdout.startswith(f"{len(runs)} runs ({len(runs)} already in the store")
+
+
+def test_a_run_file_a_power_cut_left_unreadable_is_run_again(tmp_path):
+    """Without ESP_STORE_SYNC a power cut may leave a renamed but empty file: the next run
+    does not trust it, runs it again and the store reads."""
+    suite = write_suite(tmp_path, maneuvers=["step_steer_iso7401"], variants=["none"])
+    folder = tmp_path / "store"
+    assert cli("run", suite, "--store", folder).returncode == 0
+    (victim,) = list((folder / "runs").glob("*.parquet"))
+    victim.write_bytes(b"")
+    again = cli("run", suite, "--store", folder)
+    assert again.returncode == 0, again.stderr
+    assert again.stdout.startswith("1 runs (0 already in the store")
+    assert len(store.read_runs(folder)) == 1
+
+
+def test_durable_writes_fsync_file_and_folder(tmp_path, monkeypatch):
+    calls = []
+    real = os.fsync
+    monkeypatch.setattr(os, "fsync", lambda fd: (calls.append(fd), real(fd)))
+    row = {"run_id": "r1", "maneuver": "m", "vehicle": "v", "variant": "none", "status": "ok"}
+    ts = runner.to_timeseries(np.zeros((3, len(runner.s.SENSOR_NAMES))), "r1")
+    monkeypatch.delenv("ESP_STORE_SYNC", raising=False)
+    store.write_run(tmp_path / "fast", row, ts)
+    assert calls == []
+    monkeypatch.setenv("ESP_STORE_SYNC", "1")
+    store.write_run(tmp_path / "durable", row, ts)
+    assert len(calls) == 4  # two files, each with its folder
