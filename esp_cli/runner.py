@@ -35,7 +35,7 @@ from .config.maneuver import LANE_CHANGES, Maneuver, Suite
 from .driver.path import DriverParams
 from .errors import InputError
 from .esp.controller import N_CTRL_OUT, O_ACTIVE, O_BETA_DES, O_M, O_R_DES, VARIANT_IDS, ControllerParams, new_state
-from .esp.reference import single_track_reference
+from .esp.reference import single_track_reference_series
 from .maneuvers import courses, signals
 from .road import patch, split_mu_patches
 from .simulate import STATUS_OK, STEER_PATH, STEER_PRESCRIBED, EspLoop, actuation_array, no_esp, run_loop
@@ -620,11 +620,11 @@ def esp_metrics(ts: pd.DataFrame, vehicle, plant, v_ch: float) -> dict:
     dt = float(np.median(np.diff(t)))
     g = vehicle.geometry
     st = single_track(vehicle, plant)
-    r_ref = np.array([
-        single_track_reference(v, swa, 1.0, vehicle.steering.ratio, g.wheelbase, g.cg_to_front_axle,
-                               g.cg_to_rear_axle, vehicle.masses.mass, st.c_rear, v_ch, 0.8, 0.02)[0]
-        for v, swa in zip(ts["v"].to_numpy(), ts["delta_sw"].to_numpy(), strict=True)
-    ])  # fmt: skip
+    r_ref, _ = single_track_reference_series(
+        np.ascontiguousarray(ts["v"].to_numpy(), dtype=float), np.ascontiguousarray(ts["delta_sw"].to_numpy(),
+        dtype=float), 1.0, vehicle.steering.ratio, g.wheelbase, g.cg_to_front_axle, g.cg_to_rear_axle,
+        vehicle.masses.mass, st.c_rear, v_ch, 0.8, 0.02,
+    )  # fmt: skip
     moving = ts["v"].to_numpy() > 2.0
     outside = moving & ((np.abs(ts["beta"].to_numpy()) > STABLE_BETA)
                         | (np.abs(ts["yaw_rate"].to_numpy() - r_ref) > STABLE_YAW_ERROR))  # fmt: skip

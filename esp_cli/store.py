@@ -373,13 +373,18 @@ def _fsync_dir(folder: Path) -> None:
         os.close(fd)
 
 
-def _write_atomic(table: pa.Table, final: Path) -> None:
+# Dictionary pages and statistics for the columns readers filter on only: the float signals
+# neither repeat nor get filtered, and encoding them so cost 3x the write time.
+TIMESERIES_WRITE = {"use_dictionary": ["run_id"], "write_statistics": ["run_id", "t"]}
+
+
+def _write_atomic(table: pa.Table, final: Path, **options: Any) -> None:
     """Write ``table`` to ``final`` through a hidden temporary in the same folder."""
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = final.parent / f".{final.stem}.{os.getpid()}.{uuid.uuid4().hex[:8]}{TMP_SUFFIX}"
     try:
         with open(tmp, "wb") as fh:
-            pq.write_table(table, fh)
+            pq.write_table(table, fh, **options)
             fh.flush()
             if durable():
                 os.fsync(fh.fileno())
@@ -413,7 +418,7 @@ def write_run(store: Path | str, row: Mapping[str, Any], timeseries: pd.DataFram
     if run_file.exists():
         run_file.unlink()
         _fsync_dir(run_file.parent)
-    _write_atomic(ts_table, _timeseries_file(store, run_id))
+    _write_atomic(ts_table, _timeseries_file(store, run_id), **TIMESERIES_WRITE)
     _write_atomic(runs_table, run_file)
 
 

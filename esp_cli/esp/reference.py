@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..desired_table import lookup
 from ..jit import hot
 
@@ -43,3 +45,16 @@ def single_track_reference(v, swa, mu, steer_ratio, wheelbase, lf, lr, mass, c_r
 def table_reference(v, swa, speeds, swas, r_table, beta_table):
     """(r_des, beta_des) from the calibrated table (bilinear; held at the grid's edges)."""
     return lookup(speeds, swas, r_table, v, swa), lookup(speeds, swas, beta_table, v, swa)
+
+
+@hot
+def single_track_reference_series(v, swa, mu, steer_ratio, wheelbase, lf, lr, mass, c_rear, v_ch, k_r, beta_factor):
+    """:func:`single_track_reference` along a record (arrays v, swa): (r_des, beta_des) arrays;
+    one compiled loop instead of a Python call per sample when a run is evaluated."""
+    r = np.empty(v.shape[0])
+    beta = np.empty(v.shape[0])
+    for k in range(v.shape[0]):
+        r[k], beta[k] = single_track_reference(
+            v[k], swa[k], mu, steer_ratio, wheelbase, lf, lr, mass, c_rear, v_ch, k_r, beta_factor
+        )
+    return r, beta
