@@ -29,6 +29,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from functools import lru_cache
 from pathlib import Path
 from typing import NamedTuple
 
@@ -98,7 +99,21 @@ def write_table(path: Path, table: Table, metadata: dict) -> None:
 
 
 def read_table(path: Path) -> tuple[Table, dict]:
-    """Read a table file; a missing, unreadable or foreign file is an InputError."""
+    """Read a table file; a missing, unreadable or foreign file is an InputError. A file read
+    before is not read again while its size and modification time are the same (a suite's
+    runs share one table; its arrays are only read)."""
+    try:
+        st = Path(path).stat()
+    except FileNotFoundError:
+        raise InputError(path, None, "no desired-value table here; run `esp calibrate VEHICLE`") from None
+    except OSError as exc:
+        raise InputError(path, None, f"not a readable Parquet table: {exc}") from None
+    return _read_table(str(Path(path).resolve()), st.st_mtime_ns, st.st_size)
+
+
+@lru_cache(maxsize=16)
+def _read_table(file: str, mtime_ns: int, size: int) -> tuple[Table, dict]:
+    path = Path(file)
     try:
         arrow = pq.read_table(path)
     except FileNotFoundError:
