@@ -43,6 +43,30 @@ def timed(suite: Path, folder: Path, jobs: int) -> tuple[float, int]:
     return wall, count
 
 
+def _burn(n: int) -> int:
+    total = 0
+    for i in range(n):
+        total += i * i % 7
+    return total
+
+
+def machine_speedup(jobs: int, n: int = 4_000_000) -> float:
+    """The machine's own parallel capacity now: a pure-Python CPU loop, ``jobs`` copies in
+    one process against ``jobs`` processes (no I/O, nothing shared). On a machine shared with
+    other work this falls below ``jobs``, and the suite's speed-up cannot beat it."""
+    import multiprocessing
+
+    t0 = time.perf_counter()
+    for _ in range(jobs):
+        _burn(n)
+    serial = time.perf_counter() - t0
+    with multiprocessing.get_context("fork").Pool(jobs) as pool:
+        t0 = time.perf_counter()
+        pool.map(_burn, [n] * jobs)
+        parallel = time.perf_counter() - t0
+    return serial / parallel
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--runs", type=int, default=3)
@@ -55,7 +79,9 @@ def main() -> None:
         suite.write_text(yaml.safe_dump(SUITE))
         _, count = timed(suite, folder / "warm", 1)  # compilation or cache load, table
         walls: dict[int, list[float]] = {1: [], args.jobs: []}
+        capacity = []
         for _ in range(args.runs):
+            capacity.append(machine_speedup(args.jobs))
             for jobs in (1, args.jobs):
                 wall, n = timed(suite, folder / f"store{jobs}", jobs)
                 assert n == count
@@ -66,6 +92,10 @@ def main() -> None:
     print(f"  1 process:   {one:.2f} s, {count / one:.1f} runs/s")
     print(f"  {args.jobs} processes: {many:.2f} s, {count / many:.1f} runs/s")
     print(f"  speed-up {one / many:.2f}x  [target >= 1.8x on 2 cores]")
+    print(
+        f"  the machine's own {args.jobs}-process speed-up on a pure CPU loop, same run: "
+        f"median {statistics.median(capacity):.2f}x (runs: {', '.join(f'{c:.2f}' for c in capacity)})"
+    )
 
 
 if __name__ == "__main__":

@@ -59,7 +59,10 @@ def parse_quantity(value: object, si_unit: str) -> float:
     if isinstance(value, bool):
         raise ValueError(f"expected a quantity in {si_unit}, got a boolean")
     if isinstance(value, (int, float)):
-        number = float(value)
+        try:
+            number = float(value)
+        except OverflowError:  # an integer beyond the float range
+            raise ValueError("quantity is not a finite number") from None
         if not math.isfinite(number):
             raise ValueError("quantity is not a finite number")
         return number

@@ -16,11 +16,13 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from .base import Q, QList, Strict, Table, Text
 
 GRAVITY = 9.81  # m/s^2, used for static loads throughout the project
+# MF scaling factors that may be zero or negative: the curvatures and the shifts (0 switches them off)
+SIGNED_SCALING = ("LEX", "LEY", "LHX", "LVX", "LHY", "LVY", "LVYKA")
 
 
 class Geometry(Strict):
@@ -111,11 +113,41 @@ class Tyre(Strict):
     wheel_inertia: Q("kg m^2", gt=0)  # spin inertia of wheel, tyre, disc, hub
     inflation_pressure: Q("bar", gt=0)
     mu_nominal: Q("1", gt=0) = 1.0  # road friction the property file was measured on
-    scaling: dict[str, float] = Field(default_factory=dict)
+    scaling: dict[str, Q("1")] = Field(default_factory=dict)
     carcass_damping: Q("N s/m", ge=0) = 2000.0  # damping of the contact-patch deflection, both directions
     # extra damping that fades in below 2 m/s (MF-Tyre's low-speed damping); default:
     # 0.7 of critical for a quarter of the car on one tyre's longitudinal stiffness
     low_speed_damping: Q("N s/m", ge=0) | None = None
+
+    @field_validator("file")
+    @classmethod
+    def _file(cls, file: str, info: ValidationInfo) -> str:
+        if not file.strip() or "\0" in file:
+            raise ValueError("must name a tyre property file (.tir)")
+        vehicle_file = (info.context or {}).get("file")  # given by config.loader.validate
+        if vehicle_file is not None:
+            path = Path(file) if Path(file).is_absolute() else Path(vehicle_file).parent / file
+            try:
+                found = path.is_file()
+            except OSError as exc:  # e.g. a name too long for the file system
+                raise ValueError(f"cannot read {str(path)[:80]!r}: {exc.strerror}") from None
+            if not found:
+                raise ValueError(f"no tyre property file at {str(path)[:200]!r}")
+        return file
+
+    @field_validator("scaling")
+    @classmethod
+    def _scaling(cls, scaling: dict[str, float]) -> dict[str, float]:
+        from ..vehicle.tyre import SCALING_NAMES
+
+        for name, factor in scaling.items():
+            if name not in SCALING_NAMES:
+                raise ValueError(
+                    f"unknown or unsupported scaling factor {name[:40]!r}; use one of {', '.join(SCALING_NAMES)}"
+                )
+            if name not in SIGNED_SCALING and factor <= 0:
+                raise ValueError(f"{name} scales a stiffness, friction, load or length: it must be positive")
+        return scaling
 
 
 class Tyres(Strict):
