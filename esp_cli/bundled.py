@@ -17,14 +17,22 @@ def bundled_dir(kind: str) -> Path:
     return _PACKAGE.parent / kind  # source checkout or editable install
 
 
+def is_file(path: Path) -> bool:
+    """Path.is_file that says False for a name the file system cannot hold (too long, a NUL)."""
+    try:
+        return path.is_file()
+    except (OSError, ValueError):
+        return False
+
+
 def resolve_vehicle(name_or_path: str) -> Path:
     """A user's path as given, else a bundled vehicle by file name or stem."""
     path = Path(name_or_path)
-    if path.is_file():
+    if is_file(path):
         return path
     folder = bundled_dir("vehicles")
     for candidate in (folder / name_or_path, folder / f"{name_or_path}.yaml"):
-        if candidate.is_file():
+        if is_file(candidate):
             return candidate
     known = ", ".join(sorted(p.stem for p in folder.glob("*.yaml")))
     raise InputError(name_or_path, None, f"no such file and no bundled vehicle of that name (bundled: {known})")

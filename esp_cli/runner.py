@@ -27,7 +27,7 @@ import pandas as pd
 from pydantic import ValidationError
 
 from . import __version__, metrics, store
-from .bundled import bundled_dir, resolve_vehicle
+from .bundled import bundled_dir, is_file, resolve_vehicle
 from .characteristics import single_track
 from .config import sampling
 from .config.loader import read_yaml, validate
@@ -40,7 +40,7 @@ from .maneuvers import courses, signals
 from .road import patch, split_mu_patches
 from .simulate import STATUS_OK, STEER_PATH, STEER_PRESCRIBED, EspLoop, actuation_array, no_esp, run_loop
 from .vehicle import signals as s
-from .vehicle.model import build_plant, initial_state, load_vehicle
+from .vehicle.model import build_plant, check_plant, initial_state, load_vehicle
 
 DT = 1e-3  # plant step, s
 VARIANTS = ("none", "direct", "duisburg", "improved", "redesigned")
@@ -103,13 +103,14 @@ def resolve_maneuver(name_or_path: str, relative_to: Path | None = None) -> Path
     folder = bundled_dir("maneuvers")
     candidates += [folder / name_or_path, folder / f"{name_or_path}.yaml"]
     for candidate in candidates:
-        if candidate.is_file():
+        if is_file(candidate):
             return candidate
     raise InputError(name_or_path, None, "no such maneuver file and no bundled maneuver of that name")
 
 
 def is_suite(data: dict) -> bool:
-    return "maneuvers" in data and "type" not in data
+    """A suite has maneuvers (or, when they are missing, the other keys only a suite has)."""
+    return "type" not in data and any(key in data for key in ("maneuvers", "vehicles", "variants"))
 
 
 def check_variant(variant: str, where: Path | str | None, field_name: str) -> None:
@@ -170,7 +171,7 @@ def _plan(target: Path, vehicle: str | None = None, variant: str | None = None) 
             try:
                 vehicle_files.append(
                     resolve_vehicle(str(target.parent / name))
-                    if (target.parent / name).is_file()
+                    if is_file(target.parent / name)
                     else resolve_vehicle(name)
                 )
             except InputError as exc:
@@ -183,7 +184,7 @@ def _plan(target: Path, vehicle: str | None = None, variant: str | None = None) 
         except InputError as exc:
             raise InputError(target, f"maneuvers[{k}]", exc.reason) from None
         base = load_maneuver(path)
-        for grid_maneuver in _grid(base, suite):
+        for grid_maneuver in _grid(base, suite, target):
             for overrides in _esp_grid(suite):
                 tags = ", ".join(f"{k} {v / 1e3:g} kN m" for k, v in overrides)
                 for vehicle_file in vehicle_files:
@@ -247,7 +248,20 @@ def _esp_grid(suite: Suite) -> list[tuple]:
     return out
 
 
-def _grid(base: Maneuver, suite: Suite) -> list[Maneuver]:
+def _checked(m: Maneuver, where: Path, field_name: str, value: float) -> Maneuver:
+    """``m`` validated again after a grid value was set (model_copy does not validate)."""
+    try:
+        return Maneuver.model_validate(m.model_dump())
+    except ValidationError as exc:
+        first = exc.errors(include_url=False)[0]
+        reason = str(first["msg"]).removeprefix("Value error, ")
+        inner = ".".join(str(x) for x in first["loc"])
+        raise InputError(
+            where, field_name, f"{value:g} (SI) is outside what {m.type} accepts: {inner}: {reason}"
+        ) from None
+
+
+def _grid(base: Maneuver, suite: Suite, where: Path) -> list[Maneuver]:
     out = []
     for mu in suite.mu or [None]:
         for speed in suite.speed or [None]:
@@ -263,9 +277,9 @@ def _grid(base: Maneuver, suite: Suite) -> list[Maneuver]:
                 if tags:
                     m = m.model_copy(update={"name": f"{m.name} [{', '.join(tags)}]"})
                 if mu is not None:
-                    m = m.model_copy(update={"road": m.road.model_copy(update={"mu": mu})})
+                    m = _checked(m.model_copy(update={"road": m.road.model_copy(update={"mu": mu})}), where, "mu", mu)
                 if speed is not None:
-                    m = m.model_copy(update={"speed": speed})
+                    m = _checked(m.model_copy(update={"speed": speed}), where, "speed", speed)
                 if preview is not None:
                     if m.driver.path_follower is None:
                         # the preview grid only applies to path-following maneuvers: this one once
@@ -274,6 +288,7 @@ def _grid(base: Maneuver, suite: Suite) -> list[Maneuver]:
                         continue
                     pf = m.driver.path_follower.model_copy(update={"preview": preview})
                     m = m.model_copy(update={"driver": m.driver.model_copy(update={"path_follower": pf})})
+                    m = _checked(m, where, "preview", preview)
                 out.append(m)
     return out
 
@@ -304,7 +319,13 @@ def spec_vehicle(spec: RunSpec):
 def _sampled_vehicle(file: str, mtime: float, overrides: tuple):
     nominal, _ = load_vehicle(file)
     vehicle, _ = sampling.apply(nominal, [(path, "absolute", value) for path, value in overrides])
-    return vehicle, build_plant(vehicle, Path(file))
+    try:
+        plant = build_plant(vehicle, Path(file))
+        check_plant(plant, Path(file))
+    except (ArithmeticError, InputError) as exc:
+        values = ", ".join(f"{path} = {value:.6g}" for path, value in overrides)
+        raise InputError(file, getattr(exc, "field", None), f"with the Monte Carlo sample {values}: {exc}") from None
+    return vehicle, plant
 
 
 def controller_vehicle(spec: RunSpec):

@@ -24,11 +24,9 @@ for new failures locally, set ``ESP_FUZZ_RANDOM=1`` (random seeds) and ``ESP_FUZ
 multiplier of the example counts): ``ESP_FUZZ_RANDOM=1 ESP_FUZZ_EXAMPLES=20 pytest tests/test_fuzz_schemas.py``.
 ``pytest --hypothesis-show-statistics`` shows the share of mutants accepted and rejected.
 
-Known bugs outside the files this test's author could fix (``config/maneuver.py``, ``runner.py``,
-``cli.py``, ``vehicle/model.py``) are pinned by the ``xfail(strict=True)`` tests at the end, each with
-its minimal input. The properties tolerate the two known crash sites only (``KNOWN_CRASHES``: exact
-exception type, file and function) and otherwise avoid the known inputs (names under 255 bytes). When
-a bug is fixed its xfail fails as XPASS: remove the mark (and the ``KNOWN_CRASHES`` entry).
+The bugs these properties found are pinned by the tests at the end, each with its minimal input.
+A crash site that must be tolerated for a while goes in ``KNOWN_CRASHES`` (exact exception type,
+file and function) with an ``xfail(strict=True)`` test of its own; there are none now.
 """
 
 from __future__ import annotations
@@ -260,12 +258,9 @@ def assert_plan_is_clean(path: Path) -> None:
         assert exc.filename or exc.strerror, exc
 
 
-# Crashes in files this test may not fix, each pinned by an xfail test below: (exception, file, function
+# Crashes tolerated while a fix is pending, each pinned by an xfail test: (exception, file, function
 # of the innermost frame) -> the test. Only these exact sites are tolerated; a crash elsewhere fails.
-KNOWN_CRASHES = {
-    (ZeroDivisionError, "linear.py", "understeer_gradient"): "test_known_bug_a_zero_axle_cornering_stiffness",
-    (OverflowError, "model.py", "build_plant"): "test_known_bug_a_huge_rolling_radius_overflows",
-}
+KNOWN_CRASHES: dict = {}
 
 
 def _known_crash(exc: BaseException) -> str | None:
@@ -301,7 +296,7 @@ def assert_clean(path: Path, kind: str | None = None, loc: tuple | None = None) 
     if loc is None or where != str(path) or loc[:1] == ("type",):
         return  # another file's error, or a maneuver of another type: any field may be first
     if reason == NOT_A_SCHEMA and loc[0] in DISPATCH_KEYS:
-        return  # the key that tells the kind of file is gone (see the xfail on suites below)
+        return  # the key that tells the kind of file is gone (see the suite test below)
     mutated = field_name(loc)
     if field is not None:
         assert related(field, mutated), f"mutated {mutated}, error names {field}: {message}"
@@ -874,7 +869,7 @@ def test_subprocess_check_reports_every_bad_file_without_traceback(workspace):
         assert parse_error(line + "\n", path)[0] == str(path)
 
 
-# --------------------------------------------------------------------------- known bugs (xfail)
+# --------------------------------------------------------------------------- bugs found here, fixed
 
 
 def _expect_clean_error(workspace: Path, text: str, field: str | None) -> None:
@@ -893,13 +888,8 @@ def _edited(seed: str, old: str, new: str) -> str:
     return text.replace(old, new, 1)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="config/maneuver.py _amplitude: the multiple in 'k A' is not checked to be finite; a k beyond the float "
-    "range ('1e400 A' written out) reads as inf and is accepted (esp check exit 0)",
-)
 @pytest.mark.parametrize("key", ["amplitude", "amplitudes"])
-def test_known_bug_an_infinite_multiple_of_a_is_accepted(workspace, key):
+def test_an_infinite_multiple_of_a_is_refused(workspace, key):
     value = "9" * 400 + " A"
     if key == "amplitude":
         text = _edited("fishhook_50mph.yaml", "amplitude: 6.5 A", f"amplitude: {value}")
@@ -908,74 +898,37 @@ def test_known_bug_an_infinite_multiple_of_a_is_accepted(workspace, key):
     _expect_clean_error(workspace, text, key)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="config/maneuver.py Suite._grid checks only > 0 and runner._grid applies the values with model_copy, "
-    "which skips validation: a suite grid takes a maneuver beyond its own limits (speed <= 70 m/s, mu <= 2, "
-    "preview <= 3 s) and esp check accepts it",
-)
 @pytest.mark.parametrize(("key", "value"), [("speed", "[1000 km/h]"), ("mu", "[50]"), ("preview", "[100 s]")])
-def test_known_bug_suite_grids_bypass_the_maneuver_limits(workspace, key, value):
+def test_suite_grids_keep_the_maneuver_limits(workspace, key, value):
     text = SEEDS["swd_all_vehicles.yaml"][1] if key != "preview" else SEEDS["iso3888_1_preview_speed.yaml"][1]
     text = re.sub(rf"^{key}:.*$", "", text, flags=re.M) + f"{key}: {value}\n"
     _expect_clean_error(workspace, text, key)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=OSError,
-    reason="runner.resolve_maneuver / bundled.resolve_vehicle: Path.is_file() raises OSError 'File name too long' "
-    "for a name over 255 bytes and cli.check catches only InputError: a traceback (esp run prints the name and "
-    "'File name too long', without the suite file or the field)",
-)
 @pytest.mark.parametrize("key", ["maneuvers", "vehicles"])
-def test_known_bug_a_suite_entry_longer_than_255_bytes_is_a_traceback(workspace, key):
+def test_a_suite_entry_longer_than_255_bytes_is_a_clean_error(workspace, key):
     text = re.sub(rf"^{key}:.*$", f"{key}: [{'a' * 300}]", SEEDS["swd_all_vehicles.yaml"][1], flags=re.M)
     _expect_clean_error(workspace, text, f"{key}[0]")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="cli.check / runner.is_suite: a suite without 'maneuvers' is 'neither a vehicle, a maneuver nor a "
-    "suite file'; the message does not name the missing field",
-)
-def test_known_bug_a_suite_without_maneuvers_names_no_field(workspace):
+def test_a_suite_without_maneuvers_names_the_field(workspace):
     text = re.sub(r"^maneuvers:.*$", "", SEEDS["swd_all_vehicles.yaml"][1], flags=re.M)
     path = write(workspace, text)
     code, message = run_check(path)
     assert code == 2 and "maneuvers" in message, message
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ZeroDivisionError,
-    reason="vehicle/model.py load_vehicle does not check the axle cornering stiffness it derives from the tyre: "
-    "at a load the tyre model cannot carry it is 0 and cli._vehicle_summary divides by it "
-    "(vehicle/linear.py SingleTrack.understeer_gradient): ZeroDivisionError traceback",
-)
-def test_known_bug_a_zero_axle_cornering_stiffness(workspace):
+def test_a_mass_the_tyres_cannot_carry_is_refused(workspace):
     text = _edited("bmw_530i_e60.yaml", "mass: {value: 1655 kg,", "mass: {value: 1e300 kg,")
     _expect_clean_error(workspace, text, "masses.mass")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=OverflowError,
-    reason="vehicle/model.py build_plant: roll_arm**2 overflows (OverflowError traceback in esp check) for a "
-    "rolling radius of 1e300 m, which the schema allows (gt=0, no upper bound)",
-)
-def test_known_bug_a_huge_rolling_radius_overflows(workspace):
+def test_a_huge_rolling_radius_is_refused(workspace):
     text = _edited("bmw_530i_e60.yaml", "rolling_radius: {value: 0.318 m,", "rolling_radius: {value: 1e300 m,")
     _expect_clean_error(workspace, text, "tyres.front.rolling_radius")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="vehicle/model.py static_cornering_stiffness: a compliance steer inside the schema's +-1e-4 rad/N "
-    "with 1 + K e < 0 gives a negative axle cornering stiffness (C_F -25 kN/rad for the BMW), and esp check "
-    "accepts the vehicle (exit 0)",
-)
-def test_known_bug_a_negative_axle_cornering_stiffness_is_accepted(workspace):
+def test_a_compliance_that_reverses_the_axle_is_refused(workspace):
     text = _edited(
         "bmw_530i_e60.yaml", "compliance_front: {value: 0.2 deg/kN,", "compliance_front: {value: -1e-4 rad/N,"
     )

@@ -74,6 +74,8 @@ def _amplitude(value: Any) -> tuple[str, float]:
         match = _A_RULE.match(value)
         if match:
             k = float(match.group(1))
+            if not math.isfinite(k):
+                raise ValueError(f"amplitude rule {value!r}: the multiple of A is not a finite number")
             if k <= 0:
                 raise ValueError(f"amplitude rule {value!r}: the multiple of A must be positive")
             return ("A", k)

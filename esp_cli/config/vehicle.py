@@ -59,7 +59,7 @@ class Geometry(Strict):
 class Masses(Strict):
     """Masses in kg, inertias in kg m^2."""
 
-    mass: Q("kg", gt=0)  # total mass as simulated (kerb + driver + load)
+    mass: Q("kg", gt=0, le=1e5)  # total mass as simulated (kerb + driver + load); a 100 t bound catches typos
     unsprung_mass_front: Q("kg", ge=0)  # per axle
     unsprung_mass_rear: Q("kg", ge=0)  # per axle
     yaw_inertia: Q("kg m^2", gt=0)  # J_z of the whole car about the CoG
@@ -109,7 +109,7 @@ class Tyre(Strict):
 
     file: Text
     size: Text
-    rolling_radius: Q("m", gt=0)  # effective rolling radius R_e
+    rolling_radius: Q("m", gt=0, le=2.0)  # effective rolling radius R_e (2 m: beyond any road tyre)
     wheel_inertia: Q("kg m^2", gt=0)  # spin inertia of wheel, tyre, disc, hub
     inflation_pressure: Q("bar", gt=0)
     mu_nominal: Q("1", gt=0) = 1.0  # road friction the property file was measured on

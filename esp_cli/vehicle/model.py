@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 from pathlib import Path
 
@@ -178,10 +179,39 @@ def static_cornering_stiffness(plant: Plant) -> tuple[float, float]:
 @lru_cache(maxsize=16)
 def _cached(path: str, mtime: float) -> tuple[Vehicle, Plant]:
     from ..config.loader import read_yaml, validate
+    from ..errors import InputError
 
     file = Path(path)
     vehicle = validate(Vehicle, read_yaml(file), file)
-    return vehicle, build_plant(vehicle, file)
+    try:
+        plant = build_plant(vehicle, file)
+    except ArithmeticError as exc:  # figures each in range whose combination is not a car
+        raise InputError(file, None, f"the vehicle's derived quantities are not finite numbers: {exc}") from None
+    check_plant(plant, file)
+    return vehicle, plant
+
+
+def check_plant(plant: Plant, file: Path) -> None:
+    """What the schema cannot see field by field: each axle corners at its static load, and
+    its compliance steer does not turn the axle's stiffness negative (1 + K e > 0)."""
+    from ..errors import InputError
+    from .tyre import cornering_stiffness
+
+    p = plant.p
+    for axle, tyre, fz, e in (("front", plant.tyre_f, p.fz_static_f, p.compliance_f),
+                              ("rear", plant.tyre_r, p.fz_static_r, p.compliance_r)):  # fmt: skip
+        k = cornering_stiffness(tyre, fz)
+        if not (math.isfinite(k) and k > 0.0):
+            raise InputError(
+                file, "masses.mass",
+                f"the {axle} tyre has no cornering stiffness ({k:.3g} N/rad) at the static wheel load {fz:.4g} N",
+            )  # fmt: skip
+        if 1.0 + k * e <= 0.0:
+            raise InputError(
+                file, f"steering.compliance_{axle}",
+                f"{e:.3g} rad/N with the tyre's {k:.4g} N/rad gives 1 + K e = {1.0 + k * e:.3g} <= 0: "
+                "the axle would corner the wrong way",
+            )  # fmt: skip
 
 
 def load_vehicle(path: Path | str) -> tuple[Vehicle, Plant]:
