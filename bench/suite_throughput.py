@@ -5,7 +5,9 @@ x 4 variants (none, direct, duisburg, redesigned): 100 closed-loop runs of about
 simulated each, written to a fresh store every time. A timing is the whole ``esp run``
 path in this process (plan, start of the workers, simulation, metrics, Parquet writes),
 after one warm-up run that loads the compiled step loop; 1-core and N-core timings
-alternate so that the machine's load falls on both. Target: N = 2 gives >= 1.8 x the
+alternate so that the machine's load falls on both, and each rep first measures the
+machine's own N-process speed-up on a pure CPU loop: on a shared machine the suite's
+speed-up is read against it (the reps where the cores were free are summarised apart). Target: N = 2 gives >= 1.8 x the
 1-core figure. Run: ``python bench/suite_throughput.py [--runs N] [--jobs N]``.
 """
 
@@ -69,7 +71,7 @@ def machine_speedup(jobs: int, n: int = 4_000_000) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 2)
     args = parser.parse_args()
     print(f"machine: {platform.machine()} {os.cpu_count()} cores, python {platform.python_version()}")
@@ -78,23 +80,31 @@ def main() -> None:
         suite = folder / "suite.yaml"
         suite.write_text(yaml.safe_dump(SUITE))
         _, count = timed(suite, folder / "warm", 1)  # compilation or cache load, table
-        walls: dict[int, list[float]] = {1: [], args.jobs: []}
-        capacity = []
-        for _ in range(args.runs):
-            capacity.append(machine_speedup(args.jobs))
-            for jobs in (1, args.jobs):
-                wall, n = timed(suite, folder / f"store{jobs}", jobs)
-                assert n == count
-                walls[jobs].append(wall)
-                print(f"  jobs {jobs}: {wall:.2f} s, {n / wall:.1f} runs/s")
-    one, many = statistics.median(walls[1]), statistics.median(walls[args.jobs])
-    print(f"{count} runs; median of {args.runs}:")
+        reps = []  # (machine capacity, 1-process wall, N-process wall)
+        for k in range(args.runs):
+            capacity = machine_speedup(args.jobs)
+            one, n1 = timed(suite, folder / "one", 1)
+            many, n2 = timed(suite, folder / "many", args.jobs)
+            assert n1 == n2 == count
+            reps.append((capacity, one, many))
+            print(
+                f"  rep {k}: 1 process {one:.2f} s ({count / one:.1f} runs/s), {args.jobs} processes {many:.2f} s "
+                f"({count / many:.1f} runs/s): {one / many:.2f}x; the machine's own {capacity:.2f}x"
+            )
+    one = statistics.median(r[1] for r in reps)
+    many = statistics.median(r[2] for r in reps)
+    print(f"{count} runs; medians of {args.runs}:")
     print(f"  1 process:   {one:.2f} s, {count / one:.1f} runs/s")
     print(f"  {args.jobs} processes: {many:.2f} s, {count / many:.1f} runs/s")
-    print(f"  speed-up {one / many:.2f}x  [target >= 1.8x on 2 cores]")
     print(
-        f"  the machine's own {args.jobs}-process speed-up on a pure CPU loop, same run: "
-        f"median {statistics.median(capacity):.2f}x (runs: {', '.join(f'{c:.2f}' for c in capacity)})"
+        f"  speed-up {statistics.median(r[1] / r[2] for r in reps):.2f}x (median of the reps' ratios)"
+        f"  [target >= 1.8x on 2 cores]"
+    )
+    free = [r[1] / r[2] for r in reps if r[0] >= 0.9 * args.jobs]
+    print(
+        f"  the machine's own {args.jobs}-process speed-up on a pure CPU loop (same reps): median "
+        f"{statistics.median(r[0] for r in reps):.2f}x; in the {len(free)} reps where it was >= {0.9 * args.jobs:.1f}x "
+        f"(the cores free): " + (f"median {statistics.median(free):.2f}x" if free else "none")
     )
 
 

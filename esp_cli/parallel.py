@@ -18,6 +18,7 @@ Results come back as they finish (for the progress bar) and are put back in plan
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 import sys
@@ -110,6 +111,9 @@ def _processes(worker: Callable, tasks: list, jobs: int) -> Iterator[tuple[int, 
 
     method = "fork" if sys.platform.startswith("linux") else None  # inherit the loaded step loop
     context = multiprocessing.get_context(method)
+    # Move the parent's objects out of the collector's reach, so that the children's collections
+    # do not write to (and so copy) every page they inherited.
+    gc.freeze()
     pool = ProcessPoolExecutor(max_workers=jobs, mp_context=context)
     try:
         pending = {pool.submit(worker, task): k for k, task in enumerate(tasks)}
@@ -119,6 +123,7 @@ def _processes(worker: Callable, tasks: list, jobs: int) -> Iterator[tuple[int, 
                 yield pending.pop(future), future.result()
     finally:  # Ctrl-C or an error: drop what has not started; runs already written stay whole
         pool.shutdown(wait=True, cancel_futures=True)
+        gc.unfreeze()
 
 
 def _dask(worker: Callable, tasks: list, address: str) -> Iterator[tuple[int, list]]:
