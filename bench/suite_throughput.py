@@ -100,11 +100,13 @@ def main() -> None:
         f"  speed-up {statistics.median(r[1] / r[2] for r in reps):.2f}x (median of the reps' ratios)"
         f"  [target >= 1.8x on 2 cores]"
     )
-    free = [r[1] / r[2] for r in reps if r[0] >= 0.9 * args.jobs]
+    bar = 0.9 * args.jobs
+    free = [r[1] / r[2] for r in reps if r[0] >= bar]
+    capacity = statistics.median(r[0] for r in reps)
+    print(f"  the machine's own {args.jobs}-process speed-up on a pure CPU loop (same reps): median {capacity:.2f}x;")
     print(
-        f"  the machine's own {args.jobs}-process speed-up on a pure CPU loop (same reps): median "
-        f"{statistics.median(r[0] for r in reps):.2f}x; in the {len(free)} reps where it was >= {0.9 * args.jobs:.1f}x "
-        f"(the cores free): " + (f"median {statistics.median(free):.2f}x" if free else "none")
+        f"  in the {len(free)} reps where it was >= {bar:.1f}x (the cores free): "
+        + (f"median {statistics.median(free):.2f}x" if free else "none")
     )
 
 
