@@ -25,8 +25,9 @@ def hot(func=None, *, inline: bool = False, nogil: bool = False):
     """Compile ``func`` for the step loop.
 
     ``inline=True`` inlines it at numba-IR level into its callers: for functions that
-    take the large read-only parameter tuples (tyre coefficients, the plant), whose
-    by-value passing would otherwise be copied on every call (about 10 % of a step).
+    take the large read-only parameter tuples (tyre coefficients, the plant, the engine
+    maps), whose by-value passing would otherwise be copied on every call (about 10 % of
+    a step), and for small helpers called several times per tyre that LLVM leaves as calls.
     ``nogil=True`` releases the GIL, so threads run batched sweeps on all cores.
     """
 

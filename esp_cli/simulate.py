@@ -73,8 +73,13 @@ def run_loop(
     integral = 0.0
     swa = actuation[0, s.SWA]
     n_out = 0
+    # the controller's arrays taken out of the tuple once: each attribute access of an array
+    # is reference counted (two atomic operations) and numba does not prune them in the loop
+    esp_state, esp_work, esp_records = esp.state, esp.work, esp.records
+    speeds, swas, r_table, beta_table = esp.speeds, esp.swas, esp.r_table, esp.beta_table
     for k in range(actuation.shape[0]):
-        act[:] = actuation[k]
+        for j in range(s.N_ACT):  # element copy: a row view would be reference counted too
+            act[j] = actuation[k, j]
         v = math.sqrt(state[s.VX] ** 2 + state[s.VY] ** 2)
         if target_speed[k] >= 0.0:
             act[s.THROTTLE], act[s.P_DRIVER], integral = speed_control(target_speed[k], v, integral, dt)
@@ -90,21 +95,12 @@ def run_loop(
         plant_step(state, act, plant, mu_default, patches, dt, sensor, sample or k % out_every == 0)
         if sample:
             controller_step(
-                esp.state,
-                sensor,
-                esp.params,
-                esp.speeds,
-                esp.swas,
-                esp.r_table,
-                esp.beta_table,
-                esp.work,
-                esp_act,
-                esp_out,
+                esp_state, sensor, esp.params, speeds, swas, r_table, beta_table, esp_work, esp_act, esp_out
             )
         if k % out_every == 0 and n_out < records.shape[0]:
             records[n_out, :] = sensor
             if esp.every > 0:
-                esp.records[n_out, :] = esp_out
+                esp_records[n_out, :] = esp_out
             n_out += 1
         if is_diverged(state):
             return n_out, STATUS_DIVERGED

@@ -7,12 +7,20 @@ import math
 import numpy as np
 import pytest
 
+from esp_cli.config.vehicle import MAX_GEARS, MAX_MAP_ROWS
 from esp_cli.road import patch, split_mu_patches
 from esp_cli.vehicle.brakes import hydraulics_update
-from esp_cli.vehicle.powertrain import engine_torque, interpolate, select_gear
+from esp_cli.vehicle.powertrain import (
+    engine_torque,
+    fixed_gears,
+    fixed_table,
+    initial_gear,
+    interpolate,
+    select_gear,
+)
 from esp_cli.vehicle.road import friction_at
 from esp_cli.vehicle.steering import toe_angles
-from esp_cli.vehicle.trig import cos_sin, sin_n_atan
+from esp_cli.vehicle.trig import atan, cos_sin, sin, sin_n_atan
 
 
 @pytest.mark.parametrize("swa_deg", [10.0, 90.0, 360.0])
@@ -36,6 +44,25 @@ def test_interpolation_matches_numpy():
     table = np.array([[80.0, 200.0], [160.0, 250.0], [300.0, 300.0], [600.0, 240.0]])
     for x in (0.0, 80.0, 100.0, 299.0, 450.0, 700.0):
         assert interpolate(table, x) == pytest.approx(np.interp(x, table[:, 0], table[:, 1]), rel=1e-14)
+
+
+def test_fixed_size_tables_give_the_same_results():
+    """The plant's padded tuples (last row repeated, 0.0 past the top gear) change nothing."""
+    rows = [[80.0, 200.0], [160.0, 250.0], [300.0, 300.0], [600.0, 240.0]]
+    table, padded = np.array(rows), fixed_table(rows)
+    assert len(padded) == MAX_MAP_ROWS
+    for x in np.linspace(0.0, 700.0, 141):
+        assert interpolate(padded, x) == interpolate(table, x)
+    gears = [4.0, 2.0, 1.0]
+    assert fixed_gears(gears) == (4.0, 2.0, 1.0) + (0.0,) * (MAX_GEARS - 3)
+    assert select_gear(3, 1000.0, fixed_gears(gears), 3.0, 600.0, 150.0) == 3  # no shift past the top gear
+    assert select_gear(2, 1000.0, fixed_gears(gears), 3.0, 600.0, 150.0) == 3
+    for speed in (1.0, 10.0, 30.0, 60.0):
+        assert initial_gear(speed, 0.3, fixed_gears(gears), 3.0, 600.0, 150.0) == initial_gear(
+            speed, 0.3, np.array(gears), 3.0, 600.0, 150.0
+        )
+    with pytest.raises(ValueError):
+        fixed_table([[0.0, 1.0]] * (MAX_MAP_ROWS + 1))
 
 
 def test_engine_torque_limit_and_drag():
@@ -102,6 +129,18 @@ def test_trig_helpers_agree_with_libm():
     for n in (2.0005, 2.0, 1.3, 3.7):
         for x in np.linspace(0.0, 5.0, 201):
             assert sin_n_atan(n, x) == pytest.approx(math.sin(n * math.atan(x)), abs=1e-15)
+
+
+def test_fast_atan_and_sin_agree_with_libm():
+    """Within a few ulp of libm (measured: 2 for atan, 1 for sin), signed zeros and limits kept."""
+    for x in np.concatenate([np.linspace(-30.0, 30.0, 60001), 10.0 ** np.linspace(-12.0, 12.0, 2401)]):
+        assert abs(atan(x) - math.atan(x)) <= 3 * math.ulp(math.atan(x))
+        assert abs(atan(-x) + atan(x)) == 0.0
+    for x in np.linspace(-0.75 * math.pi, 0.75 * math.pi, 60001):
+        assert abs(sin(x) - math.sin(x)) <= 2 * math.ulp(math.sin(x))
+    assert sin(3.0) == math.sin(3.0)  # libm beyond 3 pi / 4
+    assert math.copysign(1.0, atan(-0.0)) == math.copysign(1.0, sin(-0.0)) == -1.0
+    assert atan(math.inf) == pytest.approx(math.pi / 2, rel=1e-16) and math.isnan(atan(math.nan))
 
 
 def test_cos_c_atan_agrees_with_libm():

@@ -95,6 +95,12 @@ CASES = [
         "'value' and 'source'",
     ),
     ("gears", lambda d: d["powertrain"].__setitem__("gear_ratios", [1.0, 2.0]), "powertrain", "decrease"),
+    (
+        "too many gears",  # the compiled plant holds MAX_GEARS ratios
+        lambda d: d["powertrain"].__setitem__("gear_ratios", [4.0 - 0.2 * k for k in range(13)]),
+        "powertrain",
+        "at most 12 gears",
+    ),
 ]
 
 

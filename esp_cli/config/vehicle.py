@@ -21,6 +21,9 @@ from pydantic import Field, model_validator
 from .base import Q, QList, Strict, Table, Text
 
 GRAVITY = 9.81  # m/s^2, used for static loads throughout the project
+# the compiled plant holds the engine maps and gear ratios as fixed-size tuples (vehicle.powertrain)
+MAX_MAP_ROWS = 16
+MAX_GEARS = 12
 
 
 class Geometry(Strict):
@@ -170,6 +173,10 @@ class Powertrain(Strict):
                 raise ValueError(f"{name}: engine speeds must increase strictly")
             if any(row[1] < 0 for row in table):
                 raise ValueError(f"{name}: torques must be >= 0")
+            if len(table) > MAX_MAP_ROWS:
+                raise ValueError(f"{name}: at most {MAX_MAP_ROWS} rows")
+        if len(self.gear_ratios) > MAX_GEARS:
+            raise ValueError(f"gear_ratios: at most {MAX_GEARS} gears")
         if any(r <= 0 for r in self.gear_ratios):
             raise ValueError("gear_ratios must be positive")
         if any(b >= a for a, b in zip(self.gear_ratios, self.gear_ratios[1:], strict=False)):

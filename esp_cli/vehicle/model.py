@@ -11,12 +11,12 @@ from scipy.optimize import brentq
 from ..config.vehicle import GRAVITY, Vehicle, tyre_path
 from . import signals as s
 from .plant import Plant, PlantParams
-from .powertrain import initial_gear
+from .powertrain import fixed_gears, fixed_table, initial_gear
 from .tyre import load_tyre, mf_forces, relaxation_lengths
 
 
 def build_plant(vehicle: Vehicle, vehicle_file: Path) -> Plant:
-    """Convert the validated vehicle into the read-only arrays the compiled step uses."""
+    """Convert the validated vehicle into the read-only tuples the compiled step uses."""
     g, m, su = vehicle.geometry, vehicle.masses, vehicle.suspension
     tf, tr = vehicle.tyres.front, vehicle.tyres.rear
     tyre_f = load_tyre(tyre_path(vehicle_file, tf), tf.inflation_pressure, tf.scaling)
@@ -108,9 +108,9 @@ def build_plant(vehicle: Vehicle, vehicle_file: Path) -> Plant:
         p=params,
         tyre_f=tyre_f,
         tyre_r=tyre_r,
-        full_load=np.array(pt.full_load_torque, dtype=np.float64),
-        drag=np.array(pt.drag_torque, dtype=np.float64),
-        gears=np.array(pt.gear_ratios, dtype=np.float64),
+        full_load=fixed_table(pt.full_load_torque),
+        drag=fixed_table(pt.drag_torque),
+        gears=fixed_gears(pt.gear_ratios),
     )
 
 

@@ -74,7 +74,7 @@ from .brakes import abs_update, hydraulics_update
 from .powertrain import driveline, select_gear
 from .road import friction_at
 from .steering import toe_tangents
-from .trig import cos_sin
+from .trig import atan, cos_sin
 from .tyre import MFTyre, ellipse_clamp, mf_forces, peak_slip
 
 GRAVITY = 9.81
@@ -154,14 +154,15 @@ class PlantParams(NamedTuple):
 
 
 class Plant(NamedTuple):
-    """Everything the compiled step needs to know about one vehicle."""
+    """Everything the compiled step needs to know about one vehicle: tuples only, no arrays
+    (an array here would be reference counted on every step, see :mod:`.powertrain`)."""
 
     p: PlantParams
     tyre_f: MFTyre
     tyre_r: MFTyre
-    full_load: np.ndarray  # (n, 2) engine speed rad/s, torque N m
-    drag: np.ndarray  # (n, 2)
-    gears: np.ndarray  # (n_gears,)
+    full_load: tuple  # MAX_MAP_ROWS (engine speed rad/s, torque N m) rows, the last repeated
+    drag: tuple  # the same for the drag torque
+    gears: tuple  # MAX_GEARS ratios, 0.0 past the top gear
 
 
 @hot
@@ -235,7 +236,7 @@ def plant_step(state, act, plant, mu_default, patches, dt, sensor, publish=True)
             cc, sc = cos_sin(comp)
             cd = ck * cc - sk * sc
             sd = sk * cc + ck * sc
-            delta = (math.atan(tk) + comp) if publish else 0.0
+            delta = (atan(tk) + comp) if publish else 0.0
             fz = p.fz_static_f - 0.5 * dfz_long - side * dfz_f
             re = p.re_f
             sig_k = p.sigma_k_f

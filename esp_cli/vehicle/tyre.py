@@ -47,7 +47,7 @@ from typing import NamedTuple
 
 from ..jit import hot
 from .tir import read_tir
-from .trig import cos_c_atan, sin_n_atan
+from .trig import atan, cos_c_atan, sin, sin_n_atan  # atan, sin: within 2 ulp of libm, 2-4x faster
 
 _EPS = 1e-9  # avoids division by zero in B = K / (C D) at zero load
 
@@ -176,7 +176,8 @@ def load_tyre(path: Path, inflation_pressure_bar: float, scaling: dict[str, floa
     )
 
 
-@hot
+# inline: four calls per tyre sit in the force's dependency chain; LLVM does not inline it
+@hot(inline=True)
 def _weight(b: float, c: float, e: float, x: float) -> float:
     """cos(C atan(B x - E (B x - atan(B x)))), the MF combined-slip weighting shape.
 
@@ -189,7 +190,7 @@ def _weight(b: float, c: float, e: float, x: float) -> float:
         u2 = bx * bx
         c2 = c * c
         return 1.0 - 0.5 * c2 * u2 + (c2 * (1.0 + e) / 3.0 + c2 * c2 / 24.0) * u2 * u2
-    return cos_c_atan(c, bx - e * (bx - math.atan(bx)))
+    return cos_c_atan(c, bx - e * (bx - atan(bx)))
 
 
 @hot
@@ -231,7 +232,7 @@ def mf_forces(t: MFTyre, fz: float, kappa: float, alpha: float, lam_mu: float, s
     bx = kxk / (cx * dx + _EPS)
     svx = fz * (t.PVX1 + t.PVX2 * dfz) * t.LVX * lamp_x
     bxk = bx * kx
-    fx0 = dx * math.sin(cx * math.atan(bxk - ex * (bxk - math.atan(bxk)))) + svx
+    fx0 = dx * sin(cx * atan(bxk - ex * (bxk - atan(bxk)))) + svx
 
     # Pure lateral slip (eq. 4.E19-4.E30), zero camber
     kya = (
@@ -248,7 +249,7 @@ def mf_forces(t: MFTyre, fz: float, kappa: float, alpha: float, lam_mu: float, s
     by = kya / (cy * dy + _EPS)
     svy = fz * (t.PVY1 + t.PVY2 * dfz) * t.LVY * lamp_y
     bya = by * ay
-    fy0 = dy * math.sin(cy * math.atan(bya - ey * (bya - math.atan(bya)))) + svy
+    fy0 = dy * sin(cy * atan(bya - ey * (bya - atan(bya)))) + svy
 
     # Combined slip (eq. 4.E50-4.E67); cos(atan(x)) = 1 / sqrt(1 + x^2)
     bxa = t.RBX1 / math.sqrt(1.0 + (t.RBX2 * kappa) ** 2) * t.LXAL
@@ -261,7 +262,7 @@ def mf_forces(t: MFTyre, fz: float, kappa: float, alpha: float, lam_mu: float, s
     shyk = t.RHY1 + t.RHY2 * dfz
     gyk = _weight(byk, t.RCY1, eyk, kappa + shyk) / _weight(byk, t.RCY1, eyk, shyk)
     dvyk = muy * fz * (t.RVY1 + t.RVY2 * dfz) / math.sqrt(1.0 + (t.RVY4 * a) ** 2)
-    svyk = dvyk * math.sin(t.RVY5 * math.atan(t.RVY6 * kappa)) * t.LVYKA
+    svyk = dvyk * sin(t.RVY5 * atan(t.RVY6 * kappa)) * t.LVYKA
     fy = gyk * fy0 + svyk
     if clamp:
         fx, fy = ellipse_clamp(fx, fy, dx, dy)
@@ -310,6 +311,6 @@ def peak_slip(t: MFTyre, fz: float, lam_mu: float) -> float:
     target = math.tan(0.5 * math.pi / cx)
     u = target
     for _ in range(6):
-        u = (target - ex * math.atan(u)) / (1.0 - ex)
+        u = (target - ex * atan(u)) / (1.0 - ex)
     shx = (t.PHX1 + t.PHX2 * dfz) * t.LHX  # the curve is shifted by S_Hx: kappa = kappa_x - S_Hx
     return min(max(u / bx + shx, 0.0), 1.0)
