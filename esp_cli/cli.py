@@ -162,6 +162,9 @@ def run(
     except KeyboardInterrupt:
         typer.echo("\ninterrupted: the runs written so far are whole; run again to finish the rest", err=True)
         raise typer.Exit(code=130) from None
+    except BrokenPipeError:  # `esp run | head`: the reader left; the runs are stored all the same
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
+        raise typer.Exit(code=141) from None
     except (InputError, OSError) as exc:
         _fail(exc)
     except RuntimeError as exc:  # a characteristic run that diverged: say so, no traceback
