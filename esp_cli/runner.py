@@ -214,23 +214,24 @@ def _samples(suite: Suite, where: Path, maneuver: Maneuver, vehicle_file: Path):
     draws = _draws(mc.model_dump_json())
     nominal, _ = load_vehicle(vehicle_file)
     for k in range(mc.samples):
-        picks = {"vehicle": [], "maneuver": []}
+        picks: dict[str, list] = {"vehicle": [], "maneuver": []}
         for j, d in enumerate(mc.parameters):
             root, rest = d.parameter.split(".", 1)
-            picks[root].append((rest, d.mode, float(draws[k, j]), j))
-        try:
-            sampled_m, _ = sampling.apply(maneuver, [a[:3] for a in picks["maneuver"]])
-            _, car = sampling.apply(nominal, [a[:3] for a in picks["vehicle"]])
-        except ValidationError as exc:
-            first = exc.errors(include_url=False)[0]
-            reason = str(first["msg"]).removeprefix("Value error, ")
-            field_name = ".".join(str(x) for x in first["loc"])
-            raise InputError(
-                where, "monte_carlo.parameters",
-                f"sample {k} gives a {'vehicle' if picks['vehicle'] else 'maneuver'} the schema refuses "
-                f"({field_name}: {reason}); narrow the distribution or clip it",
-            ) from None  # fmt: skip
-        yield k, sampled_m, tuple(sorted(car.items()))
+            picks[root].append((rest, d.mode, float(draws[k, j])))
+        applied = {}
+        for root, obj in (("maneuver", maneuver), ("vehicle", nominal)):
+            try:
+                applied[root] = sampling.apply(obj, picks[root])
+            except ValidationError as exc:
+                first = exc.errors(include_url=False)[0]
+                reason = str(first["msg"]).removeprefix("Value error, ")
+                field_name = ".".join(str(x) for x in first["loc"])
+                raise InputError(
+                    where, "monte_carlo.parameters",
+                    f"sample {k} gives a {root} the schema refuses ({field_name}: {reason}); "
+                    "narrow the distribution or clip it",
+                ) from None  # fmt: skip
+        yield k, applied["maneuver"][0], tuple(sorted(applied["vehicle"][1].items()))
 
 
 @lru_cache(maxsize=8)
@@ -309,10 +310,15 @@ def _digest(path: str, mtime_ns: int, size: int) -> str:
 
 def spec_vehicle(spec: RunSpec):
     """(vehicle, plant) the run simulates: the file's, with a Monte Carlo sample's values set."""
-    if not spec.vehicle_overrides:
-        return load_vehicle(spec.vehicle_file)
-    file = Path(spec.vehicle_file).resolve()
-    return _sampled_vehicle(str(file), file.stat().st_mtime, spec.vehicle_overrides)
+    return vehicle_for(spec.vehicle_file, spec.vehicle_overrides)
+
+
+def vehicle_for(vehicle_file: Path, overrides: tuple = ()):
+    """(vehicle, plant) of a vehicle file with ((dotted path, SI value), ...) set."""
+    if not overrides:
+        return load_vehicle(vehicle_file)
+    file = Path(vehicle_file).resolve()
+    return _sampled_vehicle(str(file), file.stat().st_mtime, overrides)
 
 
 @lru_cache(maxsize=64)
@@ -338,7 +344,7 @@ def controller_vehicle(spec: RunSpec):
 
 
 def vehicle_fingerprint(vehicle_file: Path, overrides: tuple = ()) -> dict:
-    vehicle, _ = spec_vehicle(RunSpec(vehicle_file, None, None, vehicle_overrides=overrides))
+    vehicle, _ = vehicle_for(vehicle_file, overrides)
     from .config.vehicle import tyre_path
 
     return {
