@@ -1,8 +1,10 @@
-"""Wall time of ``esp report`` for a store of 40 runs (target <= 20 s).
+"""Wall time of ``esp report`` for a 245-run sweep (target <= 30 s on 2 cores).
 
-Builds the store once (ISO 3888-1 on the BMW, 4 entry speeds x 5 driver previews, without
-ESP and with the redesigned ESP: 40 runs, each a maneuver of its own, so 20 figure groups),
-then renders the report several times; prints the median. Run: ``python bench/report_time.py``.
+Builds the store once from the bundled ``esp_sensitivity`` suite (ISO 3888-1 on the BMW, five
+variants, driver preview x M_lim x M_th: 245 runs), then renders the whole report (index, sweep
+page, figures in parallel, the interactive view over every run) several times and prints the
+median, with the same report rendered in one process as the baseline of the parallel speed-up.
+Run: ``python bench/report_time.py [--reps 3]``.
 """
 
 from __future__ import annotations
@@ -15,40 +17,42 @@ import tempfile
 import time
 from pathlib import Path
 
-import yaml
-
 from esp_cli import runner, store
 from esp_cli.bundled import bundled_dir
 from esp_cli.report.build import build_report
 
 
+def _walls(work: Path, reps: int, jobs: int | None) -> list[float]:
+    walls = []
+    for k in range(reps):
+        t0 = time.perf_counter()
+        build_report(work / "store", work / f"report-{jobs}-{k}", jobs=jobs)
+        walls.append(time.perf_counter() - t0)
+    return walls
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--reps", type=int, default=3)
     args = parser.parse_args()
     work = Path(tempfile.mkdtemp(prefix="esp-report-bench-"))
-    suite = work / "suite.yaml"
-    suite.write_text(yaml.safe_dump({
-        "name": "report bench", "maneuvers": [str(bundled_dir("maneuvers") / "iso3888_1_100kmh.yaml")],
-        "vehicles": ["bmw_530i_e60"], "variants": ["none", "redesigned"],
-        "speed": [f"{v} km/h" for v in (70, 80, 90, 100, 105, 110, 115, 120)][:4],
-        "preview": ["0.3 s", "0.35 s", "0.4 s", "0.5 s", "0.6 s"],
-    }))  # fmt: skip
     t0 = time.perf_counter()
-    for spec in runner.plan(suite):
-        runner.execute(spec, work / "store")
+    runner.run_target(bundled_dir("maneuvers") / "esp_sensitivity.yaml", None, None, work / "store", False, jobs=2)
     built = time.perf_counter() - t0
     n_runs = len(store.read_runs(work / "store"))
-    walls = []
-    for k in range(args.runs):
-        t0 = time.perf_counter()
-        build_report(work / "store", work / f"report{k}")
-        walls.append(time.perf_counter() - t0)
+    parallel = _walls(work, args.reps, None)
+    serial = _walls(work, args.reps, 1)
+    size = sum(p.stat().st_size for p in (work / "report-None-0").rglob("*") if p.is_file())
     print(f"machine: {platform.machine()} {os.cpu_count()} cores, python {platform.python_version()}")
-    print(f"store: {n_runs} runs, simulated in {built:.1f} s")
+    print(f"store: {n_runs} runs, simulated in {built:.1f} s; report folder {size / 1e6:.1f} MB")
     print(
-        f"report of {n_runs} runs: median {statistics.median(walls):.1f} s "
-        f"(runs {', '.join(f'{w:.1f}' for w in walls)})  [target <= 20 s]"
+        f"report of {n_runs} runs, all cores: median {statistics.median(parallel):.1f} s "
+        f"(runs {', '.join(f'{w:.1f}' for w in parallel)})  [target <= 30 s]"
+    )
+    ratio = statistics.median(serial) / statistics.median(parallel)
+    print(
+        f"report of {n_runs} runs, 1 process: median {statistics.median(serial):.1f} s "
+        f"(runs {', '.join(f'{w:.1f}' for w in serial)}); 1 process / all cores {ratio:.2f}"
     )
 
 

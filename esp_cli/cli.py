@@ -225,16 +225,42 @@ def calibrate(
 @app.command()
 def report(
     store: Annotated[Path, typer.Argument(help="Results store folder.")],
-    out: Annotated[Path, typer.Option(help="Report folder (index.html and figures/).")] = Path("report"),
+    out: Annotated[Path, typer.Option(help="Report folder (index.html, sweep pages, explore.html, figures/).")] = Path(
+        "report"
+    ),
     maneuver: Annotated[list[str] | None, typer.Option(help="Only these maneuvers (name or part of it).")] = None,
     vehicle: Annotated[list[str] | None, typer.Option(help="Only these vehicles.")] = None,
     variant: Annotated[list[str] | None, typer.Option(help="Only these variants.")] = None,
+    baseline: Annotated[
+        str | None, typer.Option(help="The variant every delta is taken against [default: none, if selected].")
+    ] = None,
+    jobs: Annotated[int, typer.Option(help="Processes rendering figures (default: all cores).", min=0)] = 0,
+    explore: Annotated[bool, typer.Option(help="Write the interactive time-series view (explore.html).")] = True,
+    explore_extras: Annotated[
+        bool, typer.Option(help="Offer every stored signal in explore.html (wheel forces, slips...; ~3x the size).")
+    ] = False,
 ) -> None:
     """Render the comparison report (HTML and PNG) of a results store; it never re-simulates."""
     from .report.build import build_report
 
     try:
-        index = build_report(store, out, maneuver, vehicle, variant)
+        if sys.stderr.isatty():  # a progress bar for people, not for logs
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+            with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                          transient=True) as bar:  # fmt: skip
+                task = bar.add_task("rendering", total=None)
+
+                def progress(done: int, total: int, what: str) -> None:
+                    bar.update(task, completed=done, total=total, description=f"rendering {what}")
+
+                index = build_report(
+                    store, out, maneuver, vehicle, variant, baseline, jobs or None, progress, explore, explore_extras
+                )
+        else:
+            index = build_report(
+                store, out, maneuver, vehicle, variant, baseline, jobs or None, None, explore, explore_extras
+            )
         typer.echo(f"wrote {index}")
     except (InputError, OSError) as exc:
         _fail(exc)

@@ -283,25 +283,29 @@ def body_corners(
     return corners
 
 
-def _y_within(cx: np.ndarray, cy: np.ndarray, x_start: float, x_end: float) -> np.ndarray:
-    """y of a piecewise-linear corner path at every point where its x lies in [x_start, x_end].
+def _xy_within(cx: np.ndarray, cy: np.ndarray, x_start: float, x_end: float) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y) of a piecewise-linear corner path at every point where its x lies in [x_start, x_end].
 
     The samples inside and the points where a segment crosses x_start or x_end
     (interpolated): on each linear piece inside the gate the extreme y lies at one of these,
     so a boundary crossed between samples is found too."""
-    values = [cy[(cx >= x_start) & (cx <= x_end)]]
+    inside = (cx >= x_start) & (cx <= x_end)
+    xs, ys = [cx[inside]], [cy[inside]]
     a, b = cx[:-1], cx[1:]
     for level in (x_start, x_end):
         across = ((a - level) * (b - level) <= 0) & (a != b)
         frac = (level - a[across]) / (b[across] - a[across])
-        values.append(cy[:-1][across] + frac * (cy[1:][across] - cy[:-1][across]))
-    return np.concatenate(values)
+        xs.append(np.full(int(across.sum()), level))
+        ys.append(cy[:-1][across] + frac * (cy[1:][across] - cy[:-1][across]))
+    return np.concatenate(xs), np.concatenate(ys)
 
 
-def cone_hit_boundaries(
+def cone_hit_spans(
     ts: pd.DataFrame, gates: Sequence[Gate], body_length: float, body_width: float, body_centre_ahead: float
-) -> list[tuple[Any, str]]:
-    """The gate boundaries the body crosses: one ``(gate.section, 'left' | 'right')`` per hit.
+) -> list[tuple[Any, str, float, float]]:
+    """The gate boundaries the body crosses, with where: ``(gate.section, 'left' | 'right',
+    x_first, x_last)`` per hit, x_first..x_last (m) the road-frame x range over which a body
+    corner lay beyond that boundary (the report marks the cones there).
 
     A boundary is hit when any of the four body corners (:func:`body_corners`) lies beyond it
     (y > y_max: 'left'; y < y_min: 'right'; strictly, since the boundaries are tangential to
@@ -309,14 +313,24 @@ def cone_hit_boundaries(
     paths are taken as linear between samples. Each (gate, side) counts once however many
     corners or samples cross it."""
     corners = body_corners(ts, body_length, body_width, body_centre_ahead)
-    hits: list[tuple[Any, str]] = []
+    hits: list[tuple[Any, str, float, float]] = []
     for gate in gates:
-        ys = np.concatenate([_y_within(cx, cy, gate.x_start, gate.x_end) for cx, cy in corners])
-        if np.any(ys > gate.y_max):
-            hits.append((gate.section, "left"))
-        if np.any(ys < gate.y_min):
-            hits.append((gate.section, "right"))
+        pairs = [_xy_within(cx, cy, gate.x_start, gate.x_end) for cx, cy in corners]
+        xs = np.concatenate([p[0] for p in pairs])
+        ys = np.concatenate([p[1] for p in pairs])
+        for side, beyond in (("left", ys > gate.y_max), ("right", ys < gate.y_min)):
+            if np.any(beyond):
+                hits.append((gate.section, side, float(xs[beyond].min()), float(xs[beyond].max())))
     return hits
+
+
+def cone_hit_boundaries(
+    ts: pd.DataFrame, gates: Sequence[Gate], body_length: float, body_width: float, body_centre_ahead: float
+) -> list[tuple[Any, str]]:
+    """The gate boundaries the body crosses: one ``(gate.section, 'left' | 'right')`` per hit
+    (:func:`cone_hit_spans` without the where)."""
+    return [(section, side) for section, side, _, _ in cone_hit_spans(ts, gates, body_length, body_width,
+                                                                      body_centre_ahead)]
 
 
 def centre_line_heading(centre_line: PathFunction, h: float = 1e-3) -> Callable[[Any], np.ndarray]:

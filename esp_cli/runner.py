@@ -36,6 +36,7 @@ from .driver.path import DriverParams
 from .errors import InputError
 from .esp.controller import N_CTRL_OUT, O_ACTIVE, O_BETA_DES, O_M, O_R_DES, VARIANT_IDS, ControllerParams, new_state
 from .esp.reference import single_track_reference_series
+from .kpi import KPI_COLUMNS, VARIANT_ORDER
 from .maneuvers import courses, signals
 from .road import patch, split_mu_patches
 from .simulate import STATUS_OK, STEER_PATH, STEER_PRESCRIBED, EspLoop, actuation_array, no_esp, run_loop
@@ -43,7 +44,7 @@ from .vehicle import signals as s
 from .vehicle.model import build_plant, check_plant, initial_state, load_vehicle
 
 DT = 1e-3  # plant step, s
-VARIANTS = ("none", "direct", "duisburg", "improved", "redesigned")
+VARIANTS = VARIANT_ORDER
 AVAILABLE_VARIANTS = VARIANTS
 STABLE_BETA = math.radians(2.0)  # rad: the band of the stabilisation time
 STABLE_YAW_ERROR = math.radians(3.0)  # rad/s
@@ -63,6 +64,7 @@ class RunSpec:
     esp_overrides: tuple = ()  # ((name, value), ...) over the vehicle file's esp section
     vehicle_overrides: tuple = ()  # ((dotted path, SI value), ...): a Monte Carlo sample's car
     sample: int | None = None  # the Monte Carlo sample's index
+    position: int | None = None  # the maneuver's index in its suite's list (the report's order); not in the run id
 
 
 @dataclass
@@ -192,10 +194,10 @@ def _plan(target: Path, vehicle: str | None = None, variant: str | None = None) 
                         tagged = maneuver.model_copy(update={"name": f"{maneuver.name} [{tags}]"})
                         for v in variants:
                             if v == "none":  # the ESP grid does not apply: one run
-                                spec = RunSpec(vehicle_file, maneuver, path, v, suite.name, (), car, sample)
+                                spec = RunSpec(vehicle_file, maneuver, path, v, suite.name, (), car, sample, k)
                             else:
                                 spec = RunSpec(vehicle_file, tagged if overrides else maneuver, path, v, suite.name,
-                                               overrides, car, sample)  # fmt: skip
+                                               overrides, car, sample, k)  # fmt: skip
                             key = (str(vehicle_file), spec.maneuver.model_dump_json(), v,
                                    overrides if v != "none" else (), car)  # fmt: skip
                             if key not in seen:
@@ -736,6 +738,8 @@ def _single(
     }
     if spec.sample is not None:
         config["monte_carlo"] = {"sample": spec.sample, "vehicle": dict(spec.vehicle_overrides)}
+    if spec.position is not None:
+        config["suite_position"] = spec.position
     rows = (setup.actuation.shape[0] + out_every - 1) // out_every
     esp_vehicle, esp_plant = controller_vehicle(spec)
     esp = esp_loop(spec, esp_vehicle, esp_plant, rows)
@@ -749,7 +753,12 @@ def _single(
         row.update(metrics.general_metrics(ts))
         v_ch = esp.params.v_ch if esp.every > 0 else _v_ch(esp_vehicle, esp_plant)
         row.update(esp_metrics(ts, esp_vehicle, esp_plant, v_ch))  # judged against the nominal car's reference
-        row.update(compute(ts, status))
+        computed = compute(ts, status)
+        annotations = computed.pop("annotations", None)  # for the report (e.g. where cones were hit), not metrics
+        if annotations:
+            config["annotations"] = annotations
+            row["config_json"] = json.dumps(config, sort_keys=True, default=float)
+        row.update(computed)
     except (ArithmeticError, ValueError, IndexError) as exc:  # a run that cannot be evaluated
         ts = to_timeseries(np.zeros((0, s.N_SENSOR)), run)
         row = _row(spec, vehicle, run, "failed", details, config | {"error": str(exc)})
@@ -775,6 +784,8 @@ def execute(spec: RunSpec, store_dir: Path | None, force: bool = False) -> list[
             inside = (x >= 0.0) & (x <= course.length) & (ts["v"].to_numpy() > 2.0)
             beta = np.abs(ts["beta"].to_numpy()[inside])
             out["max_abs_beta_course_deg"] = math.degrees(float(beta.max())) if beta.size else None
+            spans = metrics.cone_hit_spans(ts, course.gates, body.length, body.width, ahead)
+            out["annotations"] = {"cone_hits": [[section, side, x0, x1] for section, side, x0, x1 in spans]}
             return out
 
         gates = [[g.x_start, g.x_end, g.y_min, g.y_max] for g in course.gates]
@@ -970,44 +981,6 @@ def _circle_gradient(ts: pd.DataFrame, extra: dict, m: Maneuver, vehicle) -> flo
 
 
 # --------------------------------------------------------------------------- the command
-
-KPI_COLUMNS = {
-    "iso3888_1": (
-        "cone_hits",
-        "max_abs_beta_course_deg",
-        "max_abs_beta_deg",
-        "max_brake_pressure_bar",
-        "abs_active_s",
-        "stabilisation_time_s",
-        "swa_travel_deg",
-        "exit_speed_mps",
-    ),
-    "iso3888_2": (
-        "cone_hits",
-        "max_abs_beta_deg",
-        "max_abs_yaw_rate_degps",
-        "max_lateral_deviation_m",
-        "exit_speed_mps",
-    ),
-    "iso3888_1_low_mu": ("cone_hits", "max_abs_beta_deg", "max_lateral_deviation_m", "exit_speed_mps"),
-    "sis": ("sis_a_deg", "max_abs_ay_mps2"),
-    "sine_with_dwell": (
-        "r_peak_degps",
-        "ratio_cos_1000",
-        "ratio_cos_1750",
-        "y_bos_1070_m",
-        "max_brake_pressure_bar",
-        "swd_pass",
-    ),
-    "fishhook": ("max_abs_beta_deg", "max_roll_deg", "max_abs_ay_mps2"),
-    "j_turn": ("max_abs_beta_deg", "max_roll_deg", "max_abs_ay_mps2"),
-    "step_steer": ("t_response_s", "t_peak_s", "overshoot", "tb_factor"),
-    "steady_circle": ("understeer_gradient_deg_per_g", "max_abs_ay_mps2"),
-    "constant_steer": ("steady_yaw_rate_degps", "steady_side_slip_deg", "steady_ay_mps2"),
-    "straight_braking": ("stopping_distance_m", "mean_deceleration_mps2", "yaw_deviation_deg"),
-    "split_mu_braking": ("stopping_distance_m", "mean_deceleration_mps2", "yaw_deviation_deg", "heading_change_deg"),
-}
-
 
 def _fmt(value) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):

@@ -69,7 +69,11 @@ const origError = console.error; console.error = (...a) => { errors.push(a.join(
 window.addEventListener('load', () => {
   const imgs = [...document.images].map(i => i.naturalWidth);
   const out = document.createElement('pre'); out.id = 'esp-check';
-  out.textContent = JSON.stringify({imgs, rows: document.querySelectorAll('tr.kpi').length, errors});
+  // wider than the window: only inside a scrolling container is that allowed
+  const wide = [...document.body.querySelectorAll('*')].filter(e => e.getBoundingClientRect().right > 1400
+      && !e.closest('.scroll')).map(e => e.tagName + '.' + e.className);
+  out.textContent = JSON.stringify({imgs, rows: document.querySelectorAll('tr.kpi').length, errors,
+      scrollWidth: document.documentElement.scrollWidth, wide});
   document.body.appendChild(out);
 });
 </script>"""
@@ -83,7 +87,7 @@ def test_headless_chromium_loads_every_image_without_errors(small_store, report,
     result = subprocess.run(
         ["chromium", "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         f"--user-data-dir={tmp_path / 'profile'}", "--allow-file-access-from-files",
+         f"--user-data-dir={tmp_path / 'profile'}", "--allow-file-access-from-files", "--window-size=1400,900",
          "--virtual-time-budget=10000", "--dump-dom", probe.as_uri()],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
@@ -93,6 +97,7 @@ def test_headless_chromium_loads_every_image_without_errors(small_store, report,
     assert check["imgs"] and all(width > 0 for width in check["imgs"])
     assert check["rows"] == len(store.read_runs(small_store))
     assert check["errors"] == []
+    assert check["scrollWidth"] <= 1400 and check["wide"] == [], check  # nothing overflows a 1400 px window
 
 
 def cli(*args):

@@ -1,66 +1,406 @@
-"""Build the HTML report of a results store: figures per maneuver with the variants overlaid,
-a KPI table per maneuver with pass/fail marks, and a one-screen summary at the top.
+"""Build the HTML report of a results store: which variant is best and by how much, then per
+maneuver the figures with the variants overlaid, and a page of its own for every sweep or
+Monte Carlo group.
 
-Reads only the store (never re-simulates). Writes ``index.html`` and ``figures/*.png`` into
-the output folder, with relative links, so the folder opens offline wherever it is copied.
-Every name that comes from YAML is HTML-escaped.
+Reads only the store (never re-simulates). Writes into the output folder, with relative links
+only, so the folder opens offline wherever it is copied:
+
+=========================  ======================================================================
+file                       content
+=========================  ======================================================================
+``index.html``             the comparison table (first screen), then a section per maneuver and
+                           vehicle: figures, comparison, KPI table (or a link to its sweep page)
+``sweep_<key>.html``       a sweep or Monte Carlo group: figures against the swept parameters or
+                           distributions with paired differences, statistics, every run's KPIs
+``explore.html``           the interactive time-series view (:mod:`.explore`)
+``figures/<key>_*.png``    figures; ``<key>`` is a hash of the section and the runs it shows, so
+                           no two sections share a file
+=========================  ======================================================================
+
+Grouping, order and the comparison are :mod:`.compare`'s; figures :mod:`.figures` and
+:mod:`.sweeps`. Every name from YAML is HTML-escaped, and in figures drawn as plain text.
 """
 
 from __future__ import annotations
 
 import html
+import json
 import math
+import multiprocessing
+import os
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from .. import __version__, store
 from ..errors import InputError
-from ..runner import KPI_COLUMNS
-from .figures import VARIANT_COLOURS, colour, run_figure, safe_name, swd_figure
-
-PASS, FAIL = "&#10004;", "&#10008;"  # check mark, cross
+from ..kpi import KPI_COLUMNS, LANE_CHANGE_TYPES, VARIANT_ORDER, header, variant_rank
+from . import compare
+from .compare import Group, Summary
 
 STYLE = """
-body { font-family: system-ui, sans-serif; margin: 1.5em; color: #222; }
-table { border-collapse: collapse; font-size: 0.85em; margin: 0.5em 0 1.5em; }
-th, td { border: 1px solid #ccc; padding: 0.25em 0.5em; text-align: right; }
-th { background: #f2f2f2; } td.name { text-align: left; }
-.pass { color: #1a7f37; } .fail { color: #cf222e; }
-img { max-width: 100%; border: 1px solid #ddd; margin: 0.5em 0; }
-.swatch { display: inline-block; width: 0.8em; height: 0.8em; margin-right: 0.3em; }
+body { font-family: system-ui, sans-serif; margin: 1.2em auto; max-width: 1360px; padding: 0 1em; color: #222; }
+h1 { font-size: 1.5em; } h2 { font-size: 1.2em; margin-top: 2em; border-bottom: 1px solid #ccc; }
+.scroll { overflow-x: auto; max-width: 100%; }
+table { border-collapse: collapse; font-size: 0.82em; margin: 0.5em 0 1.2em; }
+th, td { border: 1px solid #ccc; padding: 0.2em 0.45em; text-align: right; vertical-align: top; }
+th { background: #f2f2f2; font-weight: 600; } td.name, th.name { text-align: left; }
+tr.group th { background: #e4e9f0; text-align: left; }
+.best { font-weight: 700; } .star { color: #b58900; }
+.d { display: block; font-size: 0.85em; color: #555; white-space: nowrap; }
+.better { color: #0a6e31; } .worse { color: #b3261e; }
+.pass { color: #0a6e31; } .fail { color: #b3261e; }
+img { max-width: 100%; height: auto; border: 1px solid #ddd; margin: 0.4em 0; }
+.swatch { display: inline-block; width: 0.8em; height: 0.8em; margin-right: 0.3em; vertical-align: middle; }
+.note { color: #555; font-size: 0.9em; }
 """
+PASS, FAIL = "&#10004;", "&#10008;"
+PROGRESS = Callable[[int, int, str], None]  # (done, total, what)
+
+
+def _e(text) -> str:
+    """HTML-escaped text with control and bidirectional-override characters removed."""
+    cleaned = "".join(
+        ch
+        for ch in str(text)
+        if ch in "\t\n" or not (ord(ch) < 32 or 0x202A <= ord(ch) <= 0x202E or 0x2066 <= ord(ch) <= 0x2069)
+    )
+    return html.escape(cleaned)
+
+
+def _num(value: float, unit: str = "") -> str:
+    if value is None or value is pd.NA or (isinstance(value, float) and not math.isfinite(value)):
+        return "–"
+    value = float(value)
+    text = f"{value:.3g}" if abs(value) < 1000 else f"{value:.0f}"
+    return text
 
 
 def _fmt(value) -> str:
-    if value is None or (isinstance(value, float) and math.isnan(value)) or value is pd.NA:
+    if value is None or value is pd.NA or (isinstance(value, float) and math.isnan(value)):
         return "–"
-    if isinstance(value, bool):
+    if isinstance(value, bool | np.bool_):
         return f'<span class="{"pass" if value else "fail"}">{PASS if value else FAIL}</span>'
-    if isinstance(value, float):
-        return f"{value:.3g}" if abs(value) < 1000 else f"{value:.0f}"
-    return html.escape(str(value))
+    if isinstance(value, float | np.floating):
+        return _num(float(value))
+    return _e(value)
 
 
 def _select(runs: pd.DataFrame, column: str, wanted: list[str] | None) -> pd.DataFrame:
+    """Rows whose ``column`` equals one of ``wanted`` or contains it (a part of a name)."""
     if not wanted:
         return runs
-    return runs[runs[column].isin(wanted) | runs[column].str.contains("|".join(map(_regex_escape, wanted)), regex=True)]
+    text = runs[column].astype(str)
+    keep = text.isin(wanted)
+    for w in wanted:
+        keep |= text.str.contains(w, regex=False)
+    return runs[keep]
 
 
-def _regex_escape(text: str) -> str:
-    import re
-
-    return re.escape(text)
+# --------------------------------------------------------------------------- figure tasks
 
 
-def _verdict(row: pd.Series) -> bool | None:
-    """The run's pass mark: the standard's verdict where there is one, else 'not spun'."""
-    if row["maneuver_type"] == "sine_with_dwell" and pd.notna(row.get("swd_pass")):
-        return bool(row["swd_pass"])
-    if pd.notna(row.get("course_passed")):
-        return bool(row["course_passed"])
-    return row["status"] == "ok"
+def _task_run_figure(store_dir: str, runs: pd.DataFrame, title: str, note: str, path: str) -> str:
+    from .figures import run_figure
+
+    series = {rid: store.read_timeseries(store_dir, [rid]) for rid in runs["run_id"]}
+    return str(run_figure(runs, series, title, Path(path), note=note))
+
+
+def _task_swd_figure(runs: pd.DataFrame, title: str, path: str) -> str:
+    from .figures import swd_figure
+
+    return str(swd_figure(runs, title, Path(path)))
+
+
+def _task(name: str, kwargs: dict) -> str:
+    from . import sweeps
+
+    tasks = {
+        "run": _task_run_figure,
+        "swd": _task_swd_figure,
+        "sweep": sweeps.sweep_figure,
+        "heatmap": sweeps.heatmap_figure,
+        "distribution": sweeps.distribution_figure,
+    }
+    return str(tasks[name](**kwargs))
+
+
+def _render(tasks: list[tuple[str, dict]], jobs: int, progress: PROGRESS | None) -> None:
+    """Render the figure tasks, in ``jobs`` forked processes when there are several."""
+    total = len(tasks)
+    if progress:
+        progress(0, total, "figures")
+    if jobs <= 1 or total <= 2 or "fork" not in multiprocessing.get_all_start_methods():
+        for k, (name, kwargs) in enumerate(tasks, 1):
+            _task(name, kwargs)
+            if progress:
+                progress(k, total, "figures")
+        return
+    with ProcessPoolExecutor(max_workers=min(jobs, total), mp_context=multiprocessing.get_context("fork")) as pool:
+        futures = [pool.submit(_task, name, kwargs) for name, kwargs in tasks]
+        for k, future in enumerate(as_completed(futures), 1):
+            future.result()
+            if progress:
+                progress(k, total, "figures")
+
+
+# --------------------------------------------------------------------------- what each section shows
+
+
+def _one_direction(runs: pd.DataFrame) -> tuple[pd.DataFrame, str | None]:
+    """The runs of one direction, left first: the same for every variant, so overlays are not mirrored."""
+    directions = runs["direction"].dropna().unique()
+    if len(directions) == 0:
+        return runs, None
+    for wanted in ("left", "right", *sorted(directions)):
+        per_variant = runs.groupby("variant")["direction"].apply(lambda d, w=wanted: (d == w).any())
+        if per_variant.all():
+            return runs[runs["direction"] == wanted], wanted
+    return runs[runs["direction"] == directions[0]], str(directions[0])
+
+
+def _representative(group: Group) -> tuple[pd.DataFrame, str]:
+    """One run per variant for the time-series figure, and the sentence that says which."""
+    main = group.main
+    notes = []
+    if group.monte_carlo:
+        first = main["sample_key"][main["sample_key"] >= 0].min()
+        main = main[main["sample_key"] == first]
+        notes.append(f"Monte Carlo sample {int(first)}")
+    if group.swept:
+        target = {}
+        for param in group.swept:
+            values = np.sort(group.leaves.loc[main.index, param].dropna().unique())
+            if values.size:
+                target[param] = values[(values.size - 1) // 2]  # the middle value (lower middle)
+        chosen = []
+        for _, block in main.groupby("variant", sort=False):
+            lv = group.leaves.loc[block.index]
+            mismatch = sum(
+                (~np.isclose(lv[p].to_numpy(float), v) & lv[p].notna().to_numpy()).astype(int)
+                for p, v in target.items()
+            )
+            chosen.append(block.index[int(np.argmin(mismatch))])
+        main = main.loc[chosen]
+        notes.append(
+            ", ".join(f"{compare.parameter_label(p)} {compare.parameter_value(p, v):g}" for p, v in target.items())
+        )
+    main, direction = _one_direction(main)
+    if direction:
+        notes.append(f"{direction}-hand runs")
+    if group.kind == "sine_with_dwell":
+        main = main.sort_values("amplitude_deg").groupby("variant", sort=False).tail(1)
+        notes.append("each variant's largest amplitude")
+    main = main.drop_duplicates("variant", keep="first")
+    main = main.iloc[np.argsort([variant_rank(v) for v in main["variant"]], kind="stable")]
+    return main, "; ".join(notes)
+
+
+def _figure_path(out_dir: Path, group: Group, purpose: str, run_ids) -> Path:
+    return out_dir / "figures" / f"{group.key}_{purpose}_{compare.key_of(*run_ids)[:8]}.png"
+
+
+# --------------------------------------------------------------------------- tables
+
+
+def _range(table: pd.DataFrame, variant: str, name: str) -> str:
+    lo, hi = table.at[variant, f"{name}_lo"], table.at[variant, f"{name}_hi"]
+    if not (math.isfinite(lo) and math.isfinite(hi)) or np.isclose(lo, hi):
+        return ""
+    return f'<span class="d">range {_num(lo)} to {_num(hi)}</span>'
+
+
+def _delta(value: float, col: compare.Column, against: str) -> str:
+    if not math.isfinite(value):
+        return ""
+    if col.share:
+        text = f"{value:+.0f} run{'s' if abs(value) != 1 else ''}"
+    else:
+        text = f"{value:+.3g}" if abs(value) < 1000 else f"{value:+.0f}"
+    text = text.replace("-", "−")
+    verdict = ""
+    if col.better and abs(value) > 1e-12:
+        good = (value < 0) == (col.better == "lower")
+        verdict = " better" if good else " worse"
+    return f'<span class="d{verdict}">Δ {text} vs {_e(against)}</span>'
+
+
+def _cell(summary: Summary, variant: str, col: compare.Column, spread: bool) -> str:
+    t = summary.table
+    value = t.at[variant, col.name]
+    if col.share:
+        n = t.at[variant, "n"]
+        text = f"{t.at[variant, f'{col.name}_count']:.0f}/{n:.0f}" if math.isfinite(value) else "–"
+    else:
+        text = _num(value)
+        if col.name == "stabilisation_time_s" and not math.isfinite(value):
+            text = "never"
+    best_values = t[col.name].astype(float)
+    best = ""
+    if col.better and len(t) > 1 and math.isfinite(value) and best_values.notna().sum() > 1:
+        target = best_values.max() if col.better == "higher" else best_values.min()
+        if np.isclose(value, target, rtol=1e-9, atol=1e-12):
+            best = ' class="best"'
+    parts = [f"<span{best}>{text}</span>"]
+    if spread and not col.share:
+        parts.append(_range(t, variant, col.name))
+    if variant != summary.baseline:
+        parts.append(_delta(t.at[variant, f"{col.name}_delta"], col, summary.baseline))
+    if col.name == "max_brake_pressure_bar" and variant != compare.STARTING_POINT and compare.STARTING_POINT in t.index:
+        start = t.at[compare.STARTING_POINT, col.name]
+        if math.isfinite(value) and math.isfinite(start) and start > 0:
+            parts.append(f'<span class="d">{100 * value / start:.0f} % of {compare.STARTING_POINT}</span>')
+    return "<td>" + "".join(parts) + "</td>"
+
+
+def _summary_rows(summary: Summary, link: str | None, with_group: bool) -> str:
+    g = summary.group
+    spread = g.monte_carlo or bool(g.swept)
+    agg = " (median)" if spread else ""
+    heads = "".join(
+        f"<th>{_e(c.label)}{agg if not c.share else ''}{f' ({_e(c.unit)})' if c.unit else ''}</th>"
+        for c in summary.columns
+    )
+    title = (
+        f'<a href="{_e(link)}">{_e(g.maneuver)} — {_e(g.vehicle)}</a>'
+        if link
+        else f"{_e(g.maneuver)} — {_e(g.vehicle)}"
+    )
+    what = _group_kind(g)
+    rows = []
+    if with_group:
+        rows.append(
+            f'<tr class="group"><th colspan="{len(summary.columns) + 3}">{title}'
+            f'<span class="note"> · {_e(what)}</span></th></tr>'
+        )
+    rows.append(f'<tr><th class="name">variant</th><th>runs</th>{heads}<th>best</th></tr>')
+    for variant in summary.table.index:
+        cells = "".join(_cell(summary, variant, c, spread) for c in summary.columns)
+        star = '<span class="star">&#9733; best</span>' if variant == summary.best else ""
+        rows.append(
+            f'<tr class="cmp" data-variant="{_e(variant)}"><td class="name">{_swatch(variant)}{_e(variant)}'
+            f"</td><td>{summary.table.at[variant, 'n']:.0f}</td>{cells}<td>{star}</td></tr>"
+        )
+    return "".join(rows)
+
+
+def _group_kind(g: Group) -> str:
+    parts = [f"{len(g.runs)} runs"]
+    if g.swept:
+        parts.append("sweep over " + ", ".join(compare.parameter_label(p) for p in g.swept))
+    if g.monte_carlo:
+        parts.append(
+            f"Monte Carlo, {int((g.main['sample_key'] >= 0).sum() and g.main['sample_key'].nunique())} samples"
+        )
+    if g.kind == "sine_with_dwell":
+        parts.append("per series: direction × point")
+    return ", ".join(parts)
+
+
+_COLOURS: dict[str, str] = {}
+
+
+def _swatch(variant: str) -> str:
+    return f'<span class="swatch" style="background:{_COLOURS.get(variant, "#888888")}"></span>'
+
+
+def _kpi_table(g: Group) -> str:
+    runs = g.runs
+    metrics: list[str] = []
+    for kind in dict.fromkeys(runs["maneuver_type"]):
+        metrics += [m for m in KPI_COLUMNS.get(kind, ()) if m not in metrics]
+    params = [p for p in g.swept]
+    head = ["variant", *(["sample"] if g.monte_carlo else []), "direction", "amplitude_deg", "status", *metrics]
+    cells_head = (
+        "".join(f"<th>{_e(header(h))}</th>" for h in head[:1])
+        + "".join(f"<th>{_e(compare.parameter_label(p))}</th>" for p in params)
+        + "".join(f"<th>{_e(header(h))}</th>" for h in head[1:])
+        + "<th>stable</th><th>verdict</th>"
+    )
+    rows = []
+    for idx, r in runs.iterrows():
+        cells = [f'<td class="name">{_e(r["variant"])}</td>']
+        for p in params:
+            v = g.leaves.at[idx, p]
+            cells.append(f"<td>{_num(compare.parameter_value(p, v)) if pd.notna(v) else '–'}</td>")
+        cells += [f"<td>{_fmt(r.get(k))}</td>" for k in head[1:]]
+        cells.append(f"<td>{_fmt(_stable(r, g))}</td><td>{_fmt(_verdict(r))}</td>")
+        rows.append("<tr class='kpi'>" + "".join(cells) + "</tr>")
+    return f"<div class='scroll'><table class='kpi-table'><tr>{cells_head}</tr>{''.join(rows)}</table></div>"
+
+
+def _stable(r: pd.Series, g: Group) -> bool:
+    ok = r["status"] == "ok"
+    if r["maneuver_type"] in LANE_CHANGE_TYPES:
+        beta = r.get("max_abs_beta_deg")
+        return bool(ok and pd.notna(beta) and beta < compare.BETA_STABLE_DEG)
+    return bool(ok)
+
+
+def _verdict(r: pd.Series):
+    """The standard's verdict where there is one: the FMVSS 126 run, the course without cone hits."""
+    if r["maneuver_type"] == "sine_with_dwell" and pd.notna(r.get("swd_pass")):
+        return bool(r["swd_pass"])
+    if pd.notna(r.get("course_passed")):
+        return bool(r["course_passed"])
+    if pd.notna(r.get("series_verdict")):
+        return str(r["series_verdict"])
+    return None
+
+
+# --------------------------------------------------------------------------- pages
+
+
+def _page(title: str, body: str) -> str:
+    return (
+        f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><meta name="viewport" '
+        f'content="width=device-width, initial-scale=1"><title>{_e(title)}</title><style>{STYLE}</style></head>'
+        f"<body>\n{body}\n</body></html>\n"
+    )
+
+
+def _img(path: Path, out_dir: Path, alt: str) -> str:
+    return f'<img src="{_e(path.relative_to(out_dir).as_posix())}" alt="{_e(alt)}" loading="lazy">'
+
+
+def _stats_table(summary: Summary) -> str:
+    """Median, 90 % interval and the paired difference's median and 90 % interval per column."""
+    g = summary.group
+    values = compare.values_for(g)
+    base = compare._reference(values, summary.baseline)
+    rows = []
+    for col in summary.columns:
+        if col.share:
+            continue
+        for variant in summary.table.index:
+            mine = values[values["variant"] == variant]
+            v = mine[col.name].astype(float).dropna().to_numpy()
+            cell = [
+                f'<td class="name">{_e(col.label)}{f" ({_e(col.unit)})" if col.unit else ""}</td>',
+                f'<td class="name">{_e(variant)}</td>',
+            ]
+            cell += [f"<td>{_num(x)}</td>" for x in (_q(v, 50), _q(v, 5), _q(v, 95))]
+            if variant != summary.baseline and not base.empty:
+                keys = mine[base["_key"].iloc[0]].to_numpy()
+                d = mine[col.name].astype(float).to_numpy() - base[col.name].astype(float).reindex(keys).to_numpy()
+                d = d[np.isfinite(d)]
+                cell += [f"<td>{_num(x)}</td>" for x in (_q(d, 50), _q(d, 5), _q(d, 95))]
+            else:
+                cell += ["<td>–</td>"] * 3
+            rows.append("<tr class='stat'>" + "".join(cell) + "</tr>")
+    head = (
+        f"<tr><th class='name'>figure</th><th class='name'>variant</th><th>median</th><th>5th pct</th>"
+        f"<th>95th pct</th><th>Δ median vs {_e(summary.baseline)}</th><th>Δ 5th pct</th><th>Δ 95th pct</th></tr>"
+    )
+    return f"<div class='scroll'><table class='stats'>{head}{''.join(rows)}</table></div>"
+
+
+def _q(values: np.ndarray, q: float) -> float:
+    return float(np.percentile(values, q)) if values.size else math.nan
 
 
 def build_report(
@@ -69,79 +409,270 @@ def build_report(
     maneuvers: list[str] | None = None,
     vehicles: list[str] | None = None,
     variants: list[str] | None = None,
+    baseline: str | None = None,
+    jobs: int | None = None,
+    progress: PROGRESS | None = None,
+    explore: bool = True,
+    explore_extras: bool = False,
 ) -> Path:
-    runs = store.read_runs(store_dir)
-    runs = _select(_select(_select(runs, "maneuver", maneuvers), "vehicle", vehicles), "variant", variants)
+    """Render the report of ``store_dir`` into ``out_dir``; returns the path of ``index.html``.
+
+    ``maneuvers``/``vehicles``/``variants`` keep the runs whose name equals or contains one of
+    the given; ``baseline`` is the variant the deltas are taken against (default ``none``, or the
+    first variant of the selection when it has no ``none``); figures render in
+    ``jobs`` processes (default: all cores). ``explore`` writes the interactive view, with the
+    store's extra signals (wheel speeds, forces, slips; about 3x the size) when ``explore_extras``.
+    Raises InputError for an unknown baseline, a baseline the selection does not hold, or filters
+    that leave nothing.
+    """
+    from .figures import VARIANT_COLOURS
+
+    _COLOURS.update(VARIANT_COLOURS)
+    store_dir, out_dir = Path(store_dir), Path(out_dir)
+    if baseline is not None and baseline not in VARIANT_ORDER:
+        raise InputError("--baseline", None, f"unknown variant {baseline!r}; known: {', '.join(VARIANT_ORDER)}")
+    all_runs = store.read_runs(store_dir)
+    runs = _select(_select(_select(all_runs, "maneuver", maneuvers), "vehicle", vehicles), "variant", variants)
     if runs.empty:
-        raise InputError(store_dir, "--maneuver/--vehicle/--variant", "the filters select no run of this store")
+        raise InputError(
+            store_dir,
+            "--maneuver/--vehicle/--variant",
+            "the filters select no run of this store; it holds maneuvers "
+            + "; ".join(sorted(all_runs["maneuver"].map(compare.base_name).unique()))
+            + f"; vehicles {', '.join(sorted(all_runs['vehicle'].unique()))}"
+            + f"; variants {', '.join(sorted(all_runs['variant'].unique(), key=variant_rank))}",
+        )
+    present = sorted(runs["variant"].unique(), key=variant_rank)
+    if baseline is None:  # the default: no ESP where the selection has it, else the first variant it has
+        baseline = "none" if "none" in present else present[0]
+    elif baseline not in present:
+        raise InputError(
+            store_dir,
+            "--baseline",
+            f"the selected runs hold no {baseline!r} run to compare against; they hold "
+            f"{', '.join(present)} (choose one with --baseline)",
+        )
+    if out_dir.is_symlink():
+        raise InputError(
+            out_dir, "--out", "is a symbolic link; give a real folder (the report never writes through links)"
+        )
     figures = out_dir / "figures"
     figures.mkdir(parents=True, exist_ok=True)
-    sections: list[str] = []
-    summary_rows: list[str] = []
-    base_names = runs["maneuver"].str.replace(r": (left|right|SIS)$", "", regex=True)
-    runs = runs.assign(group=base_names)
-    for (group, vehicle), block in runs.groupby(["group", "vehicle"], sort=False):
-        kind = (
-            block["maneuver_type"].iloc[0]
-            if block["maneuver_type"].nunique() == 1
-            else block[block["maneuver_type"] != "sis"]["maneuver_type"].iloc[0]
-        )
-        main = block[block["maneuver_type"] == kind]
-        title = f"{group} — {vehicle}"
-        stem = safe_name(f"{group}_{vehicle}")
+    for old in figures.glob("*.png"):  # a re-render leaves no figure of an earlier one behind
+        old.unlink()
+    jobs = jobs or max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+
+    all_groups = compare.groups(runs)
+    tasks: list[tuple[str, dict]] = []
+    sections, summary_rows, pages = [], [], {}
+    for g in all_groups:
+        summary = compare.summarise(g, baseline)
+        title = f"{g.maneuver} — {g.vehicle}"
+        shown, note = _representative(g)
         images = []
-        if kind == "sine_with_dwell":
-            images.append(swd_figure(main, title, figures / f"{stem}_swd.png"))
-            largest = main.sort_values("amplitude_deg").groupby("variant").tail(1)
-            shown = largest
-        else:
-            shown = main.drop_duplicates("variant", keep="last")
-        series = {rid: store.read_timeseries(store_dir, [rid]) for rid in shown["run_id"]}
-        images.append(run_figure(shown, series, title, figures / f"{stem}_runs.png"))
-        sections.append(_section(title, kind, block, images, out_dir))
-        for variant, g in main.groupby("variant", sort=False):
-            marks = [_verdict(r) for _, r in g.iterrows()]
-            summary_rows.append(
-                f'<tr><td class="name">{html.escape(str(group))}</td><td class="name">{html.escape(str(vehicle))}</td>'
-                f'<td class="name"><span class="swatch" style="background:{colour(variant)}"></span>'
-                f"{html.escape(str(variant))}</td><td>{len(g)}</td><td>{sum(marks)}</td>"
-                f"<td>{_fmt(all(marks))}</td><td>{_fmt(g['max_abs_beta_deg'].max())}</td>"
-                f"<td>{_fmt(g['max_brake_pressure_bar'].max())}</td></tr>"
+        run_png = _figure_path(out_dir, g, "runs", shown["run_id"])
+        tasks.append(
+            ("run", {"store_dir": str(store_dir), "runs": shown, "title": title, "note": note, "path": str(run_png)})
+        )
+        images.append(run_png)
+        if g.kind == "sine_with_dwell":
+            swd_runs = (
+                g.main if not (g.swept or g.monte_carlo) else g.main.loc[g.main.index.isin(_point_runs(g, shown))]
             )
-    legend = " ".join(
-        f'<span class="swatch" style="background:{c}"></span>{html.escape(v)}' for v, c in VARIANT_COLOURS.items()
+            swd_png = _figure_path(out_dir, g, "swd", swd_runs["run_id"])
+            tasks.append(("swd", {"runs": swd_runs, "title": title, "path": str(swd_png)}))
+            images.insert(0, swd_png)
+        link = None
+        if g.swept or g.monte_carlo:
+            link = f"sweep_{g.key}.html"
+            pages[link] = _sweep_page(g, summary, out_dir, tasks, link)
+        sections.append(_section(g, summary, images, note, out_dir, link))
+        summary_rows.append(_summary_rows(summary, f"#{g.key}", with_group=True))
+
+    _render(tasks, jobs, progress)
+    explore_link = ""
+    if explore:
+        from .explore import write_explorer
+
+        if progress:
+            progress(0, 1, "time-series view")
+        ordered = pd.concat([g.runs for g in all_groups])
+        labels = {r.run_id: _run_label(r, g) for g in all_groups for r in g.runs.itertuples()}
+        colours = {r.run_id: _COLOURS.get(r.variant, "#888888") for r in ordered.itertuples()}
+        initial = [rid for g in all_groups[:1] for rid in _representative(g)[0]["run_id"]]
+        write_explorer(store_dir, ordered, out_dir, labels, colours, initial=initial, extras=explore_extras)
+        explore_link = ' · <a href="explore.html">interactive time-series view</a>'
+    for name, body in pages.items():
+        (out_dir / name).write_text(body, encoding="utf-8")
+    store_text = os.path.relpath(store_dir.resolve(), out_dir.resolve())  # never a machine's absolute path
+    legend = " ".join(f"{_swatch(v)}{_e(v)}" for v in VARIANT_ORDER)
+    rule = (
+        "Best: the first variant by larger stable share, larger FMVSS 126 pass share, fewer cone hits, "
+        "larger settled share, shorter settling time, smaller max |β|, larger worst margin, lower peak pressure. "
+        "Stable: not spun and, in a lane change, |β| &lt; 5° inside the course (cone hits are counted apart). "
+        "Settles: |β| &lt; 2° "
+        "and yaw-rate error &lt; 3 deg/s from then on, at least 1 s before the run ends. Sweeps and Monte Carlo: "
+        "medians (range below); Δ: median of the differences paired by point and sample."
     )
-    page = f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>esp report</title><style>{STYLE}</style></head>
-<body>
-<h1>ESP comparison report</h1>
-<p>Store <code>{html.escape(str(store_dir))}</code>, {len(runs)} runs, esp {html.escape(__version__)}.
-Colours: {legend}.</p>
-<h2>Summary</h2>
-<table id="summary"><tr><th>maneuver</th><th>vehicle</th><th>variant</th><th>runs</th><th>passed</th>
-<th>all passed</th><th>max |&beta;| (deg)</th><th>peak pressure (bar)</th></tr>
-{"".join(summary_rows)}
-</table>
-{"".join(sections)}
-</body></html>
-"""
+    body = f"""<h1>ESP comparison report</h1>
+<p>Store <code>{_e(store_text)}</code> (relative to this report), {len(runs)} runs, esp {_e(__version__)}.
+Baseline: <b>{_e(baseline)}</b>; the report's starting point <b>{compare.STARTING_POINT}</b> is shown beside it
+for peak pressure. Variants: {legend}{explore_link}.</p>
+<h2 id="summary">Which variant, by how much</h2>
+<div class="scroll"><table id="summary">{"".join(summary_rows)}</table></div>
+<p class="note">{rule}</p>
+{"".join(sections)}"""
     index = out_dir / "index.html"
-    index.write_text(page, encoding="utf-8")
+    index.write_text(_page("esp report", body), encoding="utf-8")
     return index
 
 
-def _section(title: str, kind: str, runs: pd.DataFrame, images: list[Path], out_dir: Path) -> str:
-    metrics = KPI_COLUMNS.get(kind, ())
-    head = ["variant", "direction", "amplitude_deg", "status", *metrics, "pass"]
-    rows = []
-    for _, r in runs.iterrows():
-        cells = [_fmt(r.get(k)) for k in head[:-1]]
-        rows.append("<tr class='kpi'>" + "".join(f"<td>{c}</td>" for c in cells) + f"<td>{_fmt(_verdict(r))}</td></tr>")
-    imgs = "".join(f'<img src="{html.escape(str(p.relative_to(out_dir)))}" alt="{html.escape(title)}">' for p in images)
+def _point_runs(g: Group, shown: pd.DataFrame) -> pd.Index:
+    """The runs of the same point (and sample) as the shown ones, every direction and amplitude."""
+    points = compare._points(g, g.main.index)
+    wanted = set()
+    for idx in shown.index:
+        wanted.add(points.loc[idx].rsplit("|", 1)[0])
+    return g.main.index[[p.rsplit("|", 1)[0] in wanted for p in points]]
+
+
+def _run_label(r, g: Group) -> str:
+    parts = [g.maneuver, g.vehicle, r.variant]
+    extra = [
+        compare.parameter_label(p) + f" {compare.parameter_value(p, g.leaves.at[r.Index, p]):g}"
+        for p in g.swept
+        if pd.notna(g.leaves.at[r.Index, p])
+    ]
+    if r.sample_key >= 0:
+        extra.append(f"sample {int(r.sample_key)}")
+    if isinstance(r.direction, str):
+        extra.append(r.direction)
+    if pd.notna(r.amplitude_deg):
+        extra.append(f"{r.amplitude_deg:.1f} deg")
+    if r.maneuver_type == "sis":
+        extra.append("SIS")
+    return " — ".join(parts) + (f" [{', '.join(extra)}]" if extra else "") + f" ({r.status})"
+
+
+def _section(g: Group, summary: Summary, images: list[Path], note: str, out_dir: Path, link: str | None) -> str:
+    title = f"{g.maneuver} — {g.vehicle}"
+    best = f"Best: <b>{_e(summary.best)}</b>." if summary.best else ""
+    imgs = "".join(_img(p, out_dir, title) for p in images)
+    shown = f'<p class="note">Time series: {_e(note)}.</p>' if note else ""
+    if link:
+        detail = (
+            f'<p><a href="{_e(link)}">Sweep page: figures against the parameters, distributions, '
+            f"every run's KPIs</a></p>"
+        )
+    else:
+        detail = _kpi_table(g)
     return (
-        f"<h2>{html.escape(title)}</h2>{imgs}<table class='kpi-table'><tr>"
-        + "".join(f"<th>{html.escape(h)}</th>" for h in head)
-        + "</tr>"
-        + "".join(rows)
-        + "</table>"
+        f'<section id="{g.key}" class="group"><h2>{_e(title)}</h2><p class="note">{_e(_group_kind(g))}. {best}</p>'
+        f'<div class="scroll"><table class="cmp-table">{_summary_rows(summary, None, with_group=False)}</table></div>'
+        f"{shown}{imgs}{detail}</section>"
     )
+
+
+def _sweep_page(g: Group, summary: Summary, out_dir: Path, tasks: list, link: str) -> str:
+    """The page of a sweep or Monte Carlo group; adds its figure tasks."""
+    title = f"{g.maneuver} — {g.vehicle}"
+    values = compare.values_for(g)
+    columns = [c for c in summary.columns if c.name in values]
+    variants = g.variants
+    images = []
+    if g.swept:
+        first = values.merge(_point_frame(g), left_on="point", right_index=True, how="left") if len(values) else values
+        labels = [compare.parameter_label(p) for p in g.swept]
+        png = _figure_path(out_dir, g, "sweep", g.runs["run_id"])
+        kind = "heatmap" if len(g.swept) == 2 else "sweep"
+        cols = (
+            [
+                c
+                for c in columns
+                if c.name
+                in ("stable", "swd_passed", "max_abs_beta_deg", "max_brake_pressure_bar", "cone_hits", "margin_1000_pp")
+            ]
+            if kind == "heatmap"
+            else columns
+        )
+        tasks.append(
+            (
+                kind,
+                {
+                    "values": first,
+                    "parameters": list(g.swept),
+                    "labels": labels,
+                    "columns": cols,
+                    "variants": variants,
+                    "title": title,
+                    "path": png,
+                },
+            )
+        )
+        images.append(png)
+    if g.monte_carlo:
+        png = _figure_path(out_dir, g, "distribution", g.runs["run_id"])
+        pair = "point" if not any(p.startswith("esp.") for p in g.swept) else "plant_point"
+        tasks.append(
+            (
+                "distribution",
+                {
+                    "values": values,
+                    "columns": [c for c in columns if not c.share],
+                    "variants": variants,
+                    "baseline": summary.baseline,
+                    "pair": pair,
+                    "title": title,
+                    "path": png,
+                },
+            )
+        )
+        images.append(png)
+    swept = "".join(
+        f"<li>{_e(compare.parameter_label(p))}: "
+        + ", ".join(f"{compare.parameter_value(p, v):g}" for v in np.sort(g.leaves[p].dropna().unique()))
+        + "</li>"
+        for p in g.swept
+    )
+    mc = _sampled(g) if g.monte_carlo else ""
+    imgs = "".join(_img(p, out_dir, title) for p in images)
+    body = f"""<p><a href="index.html#{g.key}">&larr; back to the report</a></p>
+<h1>{_e(title)}</h1><p class="note">{_e(_group_kind(g))}</p><ul>{swept}{mc}</ul>
+<h2>Comparison against {_e(summary.baseline)}</h2>
+<div class="scroll"><table class="cmp-table">{_summary_rows(summary, None, with_group=False)}</table></div>
+<h2>Figures</h2>{imgs}
+<h2>Statistics</h2>{_stats_table(summary)}
+<h2>Every run</h2>{_kpi_table(g)}"""
+    return _page(f"esp report: {title}", body)
+
+
+def _sampled(g: Group) -> str:
+    """The list items naming what a Monte Carlo group samples, with the range drawn."""
+    main = g.main
+    n = main.loc[main["sample_key"] >= 0, "sample_key"].nunique()
+    items = [f"<li>Monte Carlo samples: {n} (the same car and road for every variant)</li>"]
+    for c in g.leaves.columns:
+        values = g.leaves.loc[main.index, c].dropna()
+        if c not in g.swept and values.nunique() > 1:
+            lo, hi = compare.parameter_value(c, values.min()), compare.parameter_value(c, values.max())
+            items.append(f"<li>sampled {_e(compare.parameter_label(c))}: {lo:.4g} to {hi:.4g}</li>")
+    vehicle: dict[str, list[float]] = {}
+    for text in main["config_json"]:
+        try:
+            drawn = json.loads(text).get("monte_carlo", {}).get("vehicle", {})
+        except (json.JSONDecodeError, AttributeError):
+            continue
+        for k, v in drawn.items():
+            if isinstance(v, int | float):
+                vehicle.setdefault(k, []).append(float(v))
+    for k, vs in vehicle.items():
+        items.append(f"<li>sampled vehicle.{_e(k)} (SI): {min(vs):.4g} to {max(vs):.4g}</li>")
+    return "".join(items)
+
+
+def _point_frame(g: Group) -> pd.DataFrame:
+    """The swept values (display units) of each point key, to put the per-series values on axes."""
+    points = compare._points(g, g.main.index)
+    frame = pd.DataFrame({p: compare.parameter_value(p, 1.0) * g.leaves.loc[g.main.index, p] for p in g.swept})
+    frame.index = points.to_numpy()
+    return frame[~frame.index.duplicated()]

@@ -1,0 +1,260 @@
+"""The report's comparison on synthetic stores: fixed order whatever the write order, paired
+deltas against the baseline computed here by hand, sweeps found from the stored configuration,
+the best variant, distinct figure files per section, and bad input.
+
+The stores are written with ``store.write_run`` from rows made here, so every expected figure is
+known without simulating; the report under test reads them back like any store.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from datetime import UTC, datetime, timedelta
+
+import numpy as np
+import pandas as pd
+import pytest
+from PIL import Image
+
+from esp_cli import store
+from esp_cli.errors import InputError
+from esp_cli.kpi import VARIANT_ORDER
+from esp_cli.report import compare
+from esp_cli.report.build import build_report
+
+T0 = datetime(2026, 1, 1, tzinfo=UTC)
+LONG = "ISO 3888-1 double lane change with a rather long name that runs past sixty characters, variant "
+
+
+def trace(seed: int, n: int = 300) -> pd.DataFrame:
+    """A 3 s trace at 100 Hz with every required column (values are arbitrary but finite)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * 0.01
+    data = {c: 0.01 * rng.normal(size=n) for c in store.TIMESERIES_REQUIRED}
+    data.update(t=t, x=25.0 * t, y=0.5 * np.sin(t), v=np.full(n, 25.0), engine_torque_limit=np.full(n, 1e6))
+    data["esp_active"] = (t > 1.0) & (t < 2.0)
+    return pd.DataFrame(data)
+
+
+def lane_row(run_id, variant, maneuver=LONG + "A", beta=3.0, pressure=50.0, hits=1, status="ok", sample=None,
+             preview=0.35, m_lim=None, position=0, speed=100 / 3.6, abs_s=0.5, settle=2.0):  # fmt: skip
+    esp = None if variant == "none" else {"m_lim": 10000.0 if m_lim is None else m_lim, "m_th": 1500.0}
+    config = {
+        "maneuver": {"name": maneuver, "speed": speed, "road": {"mu": 1.0},
+                     "driver": {"path_follower": {"preview": preview}}},
+        "esp": esp,
+        "details": {"gates": [[0.0, 15.0, -1.1, 1.1], [45.0, 70.0, 2.4, 4.7], [95.0, 110.0, -1.1, 1.3]]},
+        "suite_position": position,
+    }  # fmt: skip
+    return {
+        "run_id": run_id, "suite": "test", "maneuver": maneuver, "maneuver_type": "iso3888_1",
+        "vehicle": "BMW 530i (E60)", "variant": variant, "mu": 1.0, "speed_mps": speed, "status": status,
+        "sample": sample, "config_json": json.dumps(config), "max_abs_beta_deg": beta,
+        "max_abs_beta_course_deg": beta, "max_brake_pressure_bar": pressure, "cone_hits": hits,
+        "abs_active_s": abs_s, "stabilisation_time_s": settle, "duration_s": 3.0,
+        "course_passed": hits == 0 and status == "ok",
+    }  # fmt: skip
+
+
+def write(folder, rows, shuffle_seed: int | None = None):
+    """Write ``rows``; with a seed, in a random order and with shuffled creation times (as workers would)."""
+    order = list(range(len(rows)))
+    if shuffle_seed is not None:
+        np.random.default_rng(shuffle_seed).shuffle(order)
+    for k, i in enumerate(order):
+        row = dict(rows[i], created_utc=T0 + timedelta(seconds=k))
+        store.write_run(folder, row, trace(i))
+    return folder
+
+
+# --------------------------------------------------------------------------- order
+
+
+def test_order_is_fixed_whatever_order_the_store_was_written_in(tmp_path):
+    rows = []
+    for position, maneuver in ((1, "Second maneuver"), (0, "First maneuver")):
+        for variant in reversed(VARIANT_ORDER):
+            rows.append(lane_row(f"{maneuver[:3]}-{variant}", variant, maneuver=maneuver, position=position))
+    pages = []
+    for seed in (1, 2):
+        folder = write(tmp_path / f"s{seed}", rows, shuffle_seed=seed)
+        page = build_report(folder, tmp_path / f"r{seed}", explore=False).read_text()
+        pages.append(page)
+        sections = re.findall(r"<section id=\"\w+\" class=\"group\"><h2>([^<]+)</h2>", page)
+        assert [s.split(" — ")[0] for s in sections] == ["First maneuver", "Second maneuver"]
+        variants = re.findall(r'<tr class="cmp" data-variant="([^"]+)"', page)
+        assert variants == list(VARIANT_ORDER) * 4  # summary (2 groups) + sections (2 groups)
+    strip = re.compile(r"Store <code>[^<]*</code>")
+    assert strip.sub("", pages[0]) == strip.sub("", pages[1])
+
+
+# --------------------------------------------------------------------------- deltas
+
+
+def test_baseline_deltas_equal_the_hand_computed_differences(tmp_path):
+    values = {"none": (150.0, 0.0, 3), "direct": (5.03, 0.0, 2), "duisburg": (4.57, 108.2, 2),
+              "improved": (5.27, 113.4, 2), "redesigned": (4.83, 46.3, 1)}  # fmt: skip
+    rows = [lane_row(v, v, beta=b, pressure=p, hits=h, status="spun" if v == "none" else "ok")
+            for v, (b, p, h) in values.items()]  # fmt: skip
+    folder = write(tmp_path / "s", rows, shuffle_seed=3)
+    runs = store.read_runs(folder)
+    (group,) = compare.groups(runs)
+    for baseline in ("none", "duisburg"):
+        summary = compare.summarise(group, baseline)
+        for variant in VARIANT_ORDER:
+            if variant == baseline:
+                continue
+            mine = runs[runs.variant == variant].iloc[0]
+            base = runs[runs.variant == baseline].iloc[0]
+            for column in ("max_abs_beta_deg", "max_brake_pressure_bar", "cone_hits", "abs_active_s"):
+                want = float(mine[column]) - float(base[column])
+                assert summary.table.at[variant, f"{column}_delta"] == pytest.approx(want, abs=1e-12)
+            stable = lambda r: float(r["status"] == "ok" and r["max_abs_beta_course_deg"] < 5.0)  # noqa: E731
+            assert summary.table.at[variant, "stable_delta"] == stable(mine) - stable(base)
+    page = build_report(folder, tmp_path / "r", explore=False).read_text()
+    # the page shows the same numbers: redesigned against none
+    assert "Δ −145 vs none" in page  # 4.83 - 150
+    assert "Δ +46.3 vs none" in page
+    assert f"{100 * 46.3 / 108.2:.0f} % of duisburg" in page
+    # stable: duisburg and redesigned (|β| < 5°, not spun); the best is the one with fewer cone hits
+    assert compare.summarise(group, "none").best == "redesigned"
+
+
+def test_deltas_pair_runs_by_sample_and_sweep_point(tmp_path):
+    """Monte Carlo: the delta is the median of per-sample differences, not the difference of medians."""
+    betas_none = [10.0, 20.0, 30.0, 40.0, 50.0]
+    betas_esp = [1.0, 25.0, 2.0, 3.0, 4.0]  # median 3, but per sample: -9, 5, -28, -37, -46 -> median -28
+    rows = [lane_row(f"n{k}", "none", beta=b, sample=k) for k, b in enumerate(betas_none)]
+    rows += [lane_row(f"e{k}", "redesigned", beta=b, sample=k) for k, b in enumerate(betas_esp)]
+    folder = write(tmp_path / "s", rows, shuffle_seed=4)
+    (group,) = compare.groups(store.read_runs(folder))
+    assert group.monte_carlo and group.swept == []
+    summary = compare.summarise(group, "none")
+    want = float(np.median(np.subtract(betas_esp, betas_none)))
+    assert want == -28.0 and np.median(betas_esp) - np.median(betas_none) == -27.0  # the two readings differ
+    assert summary.table.at["redesigned", "max_abs_beta_deg_delta"] == want
+    index = build_report(folder, tmp_path / "r", explore=False)
+    sweep_pages = list(index.parent.glob("sweep_*.html"))
+    assert len(sweep_pages) == 1
+    page = sweep_pages[0].read_text()
+    # the statistics table: median and 90 % interval of the paired differences
+    d = np.subtract(betas_esp, betas_none)
+    row = re.search(r"<tr class='stat'><td class=\"name\">max \|β\| \(deg\)</td><td class=\"name\">redesigned</td>"
+                    r"((?:<td>[^<]*</td>){6})", page)  # fmt: skip
+    assert row, page[:2000]
+    cells = re.findall(r"<td>([^<]*)</td>", row.group(1))
+    assert [float(c) for c in cells[3:]] == pytest.approx(
+        [np.median(d), np.percentile(d, 5), np.percentile(d, 95)], rel=2e-3
+    )
+
+
+def test_an_esp_grid_pairs_every_esp_point_with_the_one_baseline_run(tmp_path):
+    """`none` has no ESP parameters: under an M_lim grid each ESP run pairs with the `none` run of
+    its driver preview."""
+    rows = []
+    for preview, beta_none in ((0.3, 100.0), (0.5, 4.0)):
+        tag = f" [preview {preview} s]"
+        rows.append(lane_row(f"n{preview}", "none", maneuver=LONG + "A" + tag, beta=beta_none, preview=preview))
+        for m_lim, beta in ((6e3, 3.0), (10e3, 2.0), (15e3, 1.0)):
+            name = LONG + "A" + tag + f" [m_lim {m_lim / 1e3:g} kN m]"
+            rows.append(lane_row(f"d{preview}-{m_lim}", "duisburg", maneuver=name, beta=beta * preview,
+                                 preview=preview, m_lim=m_lim))  # fmt: skip
+    folder = write(tmp_path / "s", rows, shuffle_seed=5)
+    (group,) = compare.groups(store.read_runs(folder))
+    assert group.swept == ["maneuver.driver.path_follower.preview", "esp.m_lim"]
+    diffs = [beta * p - base for p, base in ((0.3, 100.0), (0.5, 4.0)) for beta in (3.0, 2.0, 1.0)]
+    summary = compare.summarise(group, "none")
+    assert summary.table.at["duisburg", "max_abs_beta_deg_delta"] == pytest.approx(np.median(diffs))
+    index = build_report(folder, tmp_path / "r", explore=False)
+    page = next(index.parent.glob("sweep_*.html")).read_text()
+    assert "driver preview (s): 0.3, 0.5" in page and "M_lim (kN·m): 6, 10, 15" in page
+    # two swept parameters: a heat map; the time series shows the middle point and says so
+    assert re.search(r'src="figures/\w+_sweep_\w+\.png"', page)
+    assert "driver preview (s) 0.3, M_lim (kN·m) 10" in index.read_text()
+
+
+# --------------------------------------------------------------------------- figures per section
+
+
+def test_sections_whose_names_differ_late_get_distinct_images(tmp_path):
+    rows = [lane_row(f"{s}-{v}", v, maneuver=LONG + s, beta=2.0 + k, position=0)
+            for k, s in enumerate("AB") for v in ("none", "redesigned")]  # fmt: skip
+    folder = write(tmp_path / "s", rows)
+    index = build_report(folder, tmp_path / "r", explore=False)
+    page = index.read_text()
+    sections = re.findall(r'<section id="(\w+)" class="group">(.*?)</section>', page, re.S)
+    assert len(sections) == 2
+    images = [re.findall(r'<img src="([^"]+)"', body) for _, body in sections]
+    flat = [src for imgs in images for src in imgs]
+    assert len(flat) == len(set(flat)) >= 2
+    contents = [(index.parent / src).read_bytes() for src in flat]
+    assert len(set(contents)) == len(contents)  # different pictures, not one file under two names
+    for (key, body), imgs, name in zip(sections, images, "AB", strict=True):
+        assert all(src.startswith(f"figures/{key}_") for src in imgs)
+        assert f"{LONG}{name}" in body  # the section's title is its own maneuver
+        for src in imgs:  # and its picture draws that maneuver's runs, read from the PNG itself
+            drawn = Image.open(index.parent / src).text["Description"].removeprefix("esp runs: ").split()
+            assert sorted(drawn) == [f"{name}-none", f"{name}-redesigned"]
+
+
+def test_time_series_figure_shows_one_direction_for_every_variant(tmp_path):
+    rows = []
+    for variant, directions in (("none", ("left", "right")), ("redesigned", ("right", "left"))):
+        for direction in directions:
+            row = lane_row(f"{variant}-{direction}", variant)
+            row.update(maneuver_type="j_turn", direction=direction, course_passed=None, cone_hits=None)
+            rows.append(row)
+    folder = write(tmp_path / "s", rows, shuffle_seed=6)
+    (group,) = compare.groups(store.read_runs(folder))
+    from esp_cli.report.build import _representative
+
+    shown, note = _representative(group)
+    assert list(shown["variant"]) == ["none", "redesigned"]
+    assert set(shown["direction"]) == {"left"} and "left-hand runs" in note
+
+
+# --------------------------------------------------------------------------- paths and bad input
+
+
+def test_page_shows_no_absolute_path(tmp_path):
+    folder = write(tmp_path / "deep" / "store", [lane_row("a", "none")])
+    page = build_report(folder, tmp_path / "out", explore=False).read_text()
+    assert str(tmp_path) not in page
+    assert "Store <code>../deep/store</code>" in page
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "words"),
+    [
+        ({"baseline": "nonesuch"}, ["unknown variant 'nonesuch'", "none, direct, duisburg"]),
+        ({"baseline": "direct"}, ["no 'direct' run", "they hold none, redesigned"]),
+        ({"variants": ["improved"]}, ["select no run", "variants none, redesigned"]),
+        ({"maneuvers": ["nothing like it"]}, ["select no run", "maneuvers " + LONG.strip()]),
+    ],
+)
+def test_bad_baseline_and_empty_filters_name_what_is_there(tmp_path, kwargs, words):
+    folder = write(tmp_path / "s", [lane_row("a", "none"), lane_row("b", "redesigned")])
+    with pytest.raises(InputError) as err:
+        build_report(folder, tmp_path / "r", explore=False, **kwargs)
+    for word in words:
+        assert word in err.value.message
+
+
+def test_swd_margins_are_the_worst_over_the_amplitudes(tmp_path):
+    rows = []
+    a_sis = math.radians(20.0)
+    for k, (amp, r1, r2, y) in enumerate([(1.5, 0.10, 0.05, 1.0), (5.0, 0.30, 0.12, 2.1), (6.5, 0.20, 0.18, 1.9)]):
+        row = lane_row(f"swd{k}", "duisburg")
+        config = json.loads(row["config_json"]) | {"details": {"a_sis": a_sis}}
+        row.update(maneuver_type="sine_with_dwell", direction="left", amplitude_deg=amp * 20.0, ratio_cos_1000=r1,
+                   ratio_cos_1750=r2, y_bos_1070_m=y, swd_pass=True, config_json=json.dumps(config),
+                   course_passed=None, cone_hits=None)  # fmt: skip
+        rows.append(row)
+    folder = write(tmp_path / "s", rows)
+    (group,) = compare.groups(store.read_runs(folder))
+    table = compare.summarise(group, "duisburg").table
+    assert table.at["duisburg", "margin_1000_pp"] == pytest.approx(35 - 30)
+    assert table.at["duisburg", "margin_1750_pp"] == pytest.approx(20 - 18)
+    assert table.at["duisburg", "margin_y_m"] == pytest.approx(1.9 - 1.83)  # amplitudes >= 5A only
