@@ -75,7 +75,7 @@ LABELS: dict[str, tuple[str, str]] = {
     "sample": ("sample", ""),
     "series_verdict": ("series verdict", ""),
     # lane change
-    "cone_hits": ("cone hits", ""),
+    "cone_hits": ("cone lines hit", ""),  # gate boundaries (gate x side) a body corner crossed
     "max_abs_beta_deg": ("max |β|", "deg"),
     "max_abs_beta_course_deg": ("max |β| in the course", "deg"),
     "max_abs_yaw_rate_degps": ("max |r|", "deg/s"),

@@ -65,6 +65,7 @@ class RunSpec:
     vehicle_overrides: tuple = ()  # ((dotted path, SI value), ...): a Monte Carlo sample's car
     sample: int | None = None  # the Monte Carlo sample's index
     position: int | None = None  # the maneuver's index in its suite's list (the report's order); not in the run id
+    base_name: str | None = None  # the maneuver's name before the suite's grid tags (the report's groups)
 
 
 @dataclass
@@ -194,10 +195,11 @@ def _plan(target: Path, vehicle: str | None = None, variant: str | None = None) 
                         tagged = maneuver.model_copy(update={"name": f"{maneuver.name} [{tags}]"})
                         for v in variants:
                             if v == "none":  # the ESP grid does not apply: one run
-                                spec = RunSpec(vehicle_file, maneuver, path, v, suite.name, (), car, sample, k)
+                                spec = RunSpec(vehicle_file, maneuver, path, v, suite.name, (), car, sample, k,
+                                               base.name)  # fmt: skip
                             else:
                                 spec = RunSpec(vehicle_file, tagged if overrides else maneuver, path, v, suite.name,
-                                               overrides, car, sample, k)  # fmt: skip
+                                               overrides, car, sample, k, base.name)  # fmt: skip
                             key = (str(vehicle_file), spec.maneuver.model_dump_json(), v,
                                    overrides if v != "none" else (), car)  # fmt: skip
                             if key not in seen:
@@ -726,6 +728,7 @@ def _single(
         except InputError:  # unreadable (a power cut without ESP_STORE_SYNC): run it again
             stored = {"status": "failed"}
         if stored["status"] != "failed":  # a failed run is tried again
+            _refresh_plan_keys(store_dir, stored, spec)
             return RunResult(stored, pd.DataFrame(), skipped=True)
     driver = _driver(spec, vehicle, plant)
     out_every = max(1, int(round(1.0 / (spec.maneuver.metrics.output_rate * DT))))
@@ -738,8 +741,7 @@ def _single(
     }
     if spec.sample is not None:
         config["monte_carlo"] = {"sample": spec.sample, "vehicle": dict(spec.vehicle_overrides)}
-    if spec.position is not None:
-        config["suite_position"] = spec.position
+    config.update(_plan_keys(spec))
     rows = (setup.actuation.shape[0] + out_every - 1) // out_every
     esp_vehicle, esp_plant = controller_vehicle(spec)
     esp = esp_loop(spec, esp_vehicle, esp_plant, rows)
@@ -765,6 +767,30 @@ def _single(
     if store_dir is not None:
         store.write_run(store_dir, row, ts)
     return RunResult(row, ts)
+
+
+def _plan_keys(spec: RunSpec) -> dict:
+    """What the report orders and groups by, from the plan rather than the run's content: the
+    maneuver's position in its suite and its untagged name (not part of the run id)."""
+    keys = {"maneuver_name": spec.base_name or spec.maneuver.name}
+    if spec.position is not None:
+        keys["suite_position"] = spec.position
+    return keys
+
+
+def _refresh_plan_keys(store_dir: Path, stored: dict, spec: RunSpec) -> None:
+    """A stored run met again in another (or a reordered) suite takes that suite's plan keys,
+    so the report follows the suite the user ran last; only the runs row is rewritten."""
+    try:
+        config = json.loads(stored.get("config_json") or "{}")
+    except json.JSONDecodeError:
+        return
+    keys = _plan_keys(spec)
+    if all(config.get(k) == v for k, v in keys.items()):
+        return
+    config.update(keys)
+    stored["config_json"] = json.dumps(config, sort_keys=True, default=float)
+    store.rewrite_row(store_dir, stored)
 
 
 def execute(spec: RunSpec, store_dir: Path | None, force: bool = False) -> list[RunResult]:

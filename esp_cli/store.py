@@ -72,6 +72,7 @@ in an :class:`~esp_cli.errors.InputError` and return nullable integer/boolean dt
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import uuid
@@ -292,12 +293,20 @@ def _coerce(key: str, value: Any, typ: pa.DataType) -> Any:
     return value
 
 
+def _missing(value: Any, typ: pa.DataType) -> bool:
+    if value is pd.NA or value is pd.NaT:
+        return True
+    return isinstance(value, float) and math.isnan(value) and not pa.types.is_float64(typ)
+
+
 def _run_table(row: Mapping[str, Any]) -> pa.Table:
     """The one-row runs table of ``row`` in RUN_SCHEMA; fills created_utc and tool_version."""
     unknown = [k for k in row if k not in RUN_COLUMNS]
     if unknown:
         raise KeyError(f"not a run column: {', '.join(map(repr, unknown))} (add it to esp_cli.store.METRIC_COLUMNS)")
-    values = dict(row)
+    # A row read back from the store has pandas' missing values (NA in Int64/boolean columns, NaN
+    # in string ones): they are the column's null.
+    values = {k: None if _missing(v, RUN_COLUMNS[k]) else v for k, v in row.items()}
     values.setdefault("created_utc", datetime.now(UTC))
     values.setdefault("tool_version", __version__)
     config = values.get("config_json")
@@ -420,6 +429,18 @@ def write_run(store: Path | str, row: Mapping[str, Any], timeseries: pd.DataFram
         _fsync_dir(run_file.parent)
     _write_atomic(ts_table, _timeseries_file(store, run_id), **TIMESERIES_WRITE)
     _write_atomic(runs_table, run_file)
+
+
+def rewrite_row(store: Path | str, row: Mapping[str, Any]) -> None:
+    """Replace the runs row of a stored run (its timeseries stays): for keys that are not the
+    run's content, such as the suite position the report orders by. Atomic like :func:`write_run`;
+    raises InputError when the run has no timeseries (a row must never point to none)."""
+    store = Path(store)
+    table = _run_table(row)
+    run_id = table.column("run_id")[0].as_py()
+    if not _timeseries_file(store, run_id).is_file():
+        raise InputError(store, None, f"run {run_id} has no timeseries: its row is not rewritten")
+    _write_atomic(table, _run_file(store, run_id))
 
 
 # --------------------------------------------------------------------------- reading

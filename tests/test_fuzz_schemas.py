@@ -31,6 +31,7 @@ file and function) with an ``xfail(strict=True)`` test of its own; there are non
 
 from __future__ import annotations
 
+import copy
 import io
 import itertools
 import math
@@ -514,7 +515,10 @@ def _get(node, path):
 
 
 def _set(node, path, value):
-    _get(node, path[:-1])[path[-1]] = value
+    # a copy: a drawn value may be a shared constant (NASTY's [] and {}), which a later mutation
+    # of this example would otherwise change for every example after it (hypothesis then reports
+    # a flaky strategy)
+    _get(node, path[:-1])[path[-1]] = copy.deepcopy(value)
 
 
 def _scaled(value, factor: float):
@@ -618,10 +622,11 @@ def mutate(draw, kind: str, data: dict, ops=None) -> tuple:
         names = sorted(model.model_fields) if model else (SCALING_NAMES if where[-1:] == ("scaling",) else KEYS)
         names = names or KEYS  # a model without fields (open_loop: {})
         key = draw(st.sampled_from(names))
-        target[key] = draw(st.just(1.0) | in_dimension(key)) if where[-1:] == ("scaling",) else draw(in_dimension(key))
+        value = draw(st.just(1.0) | in_dimension(key)) if where[-1:] == ("scaling",) else draw(in_dimension(key))
+        target[key] = copy.deepcopy(value)
         return (*where, key)
     key = draw(st.one_of(st.sampled_from(KEYS), st.text(min_size=1, max_size=10)).filter(lambda k: k not in target))
-    target[key] = draw(VALUES)
+    target[key] = copy.deepcopy(draw(VALUES))
     return (*where, key)
 
 

@@ -74,7 +74,8 @@ def write(folder, rows, shuffle_seed: int | None = None):
 
 def test_order_is_fixed_whatever_order_the_store_was_written_in(tmp_path):
     rows = []
-    for position, maneuver in ((1, "Second maneuver"), (0, "First maneuver")):
+    # the suite's order is not the alphabetical one: a sort by name would fail here
+    for position, maneuver in ((1, "Alpha maneuver"), (0, "Zeta maneuver")):
         for variant in reversed(VARIANT_ORDER):
             rows.append(lane_row(f"{maneuver[:3]}-{variant}", variant, maneuver=maneuver, position=position))
     pages = []
@@ -83,7 +84,7 @@ def test_order_is_fixed_whatever_order_the_store_was_written_in(tmp_path):
         page = build_report(folder, tmp_path / f"r{seed}", explore=False).read_text()
         pages.append(page)
         sections = re.findall(r"<section id=\"\w+\" class=\"group\"><h2>([^<]+)</h2>", page)
-        assert [s.split(" — ")[0] for s in sections] == ["First maneuver", "Second maneuver"]
+        assert [s.split(" — ")[0] for s in sections] == ["Zeta maneuver", "Alpha maneuver"]
         variants = re.findall(r'<tr class="cmp" data-variant="([^"]+)"', page)
         assert variants == list(VARIANT_ORDER) * 4  # summary (2 groups) + sections (2 groups)
     strip = re.compile(r"Store <code>[^<]*</code>")
@@ -119,7 +120,7 @@ def test_baseline_deltas_equal_the_hand_computed_differences(tmp_path):
     assert "Δ +46.3 vs none" in page
     assert f"{100 * 46.3 / 108.2:.0f} % of duisburg" in page
     # stable: duisburg and redesigned (|β| < 5°, not spun); the best is the one with fewer cone hits
-    assert compare.summarise(group, "none").best == "redesigned"
+    assert compare.summarise(group, "none").best == ["redesigned"]
 
 
 def test_deltas_pair_runs_by_sample_and_sweep_point(tmp_path):
@@ -141,7 +142,7 @@ def test_deltas_pair_runs_by_sample_and_sweep_point(tmp_path):
     page = sweep_pages[0].read_text()
     # the statistics table: median and 90 % interval of the paired differences
     d = np.subtract(betas_esp, betas_none)
-    row = re.search(r"<tr class='stat'><td class=\"name\">max \|β\| \(deg\)</td><td class=\"name\">redesigned</td>"
+    row = re.search(r"<tr class='stat'><td class=\"name\">max \|β\| in the course \(deg\)</td><td class=\"name\">redesigned</td>"
                     r"((?:<td>[^<]*</td>){6})", page)  # fmt: skip
     assert row, page[:2000]
     cells = re.findall(r"<td>([^<]*)</td>", row.group(1))
@@ -258,3 +259,60 @@ def test_swd_margins_are_the_worst_over_the_amplitudes(tmp_path):
     assert table.at["duisburg", "margin_1000_pp"] == pytest.approx(35 - 30)
     assert table.at["duisburg", "margin_1750_pp"] == pytest.approx(20 - 18)
     assert table.at["duisburg", "margin_y_m"] == pytest.approx(1.9 - 1.83)  # amplitudes >= 5A only
+
+
+def test_stability_is_judged_inside_the_course_in_the_summary_and_the_run_table(tmp_path):
+    """ISO 3888-1 runs 150 m past the last gate: |β| 5.3° there but 4.5° in the course is stable."""
+    row = lane_row("a", "direct", beta=5.3)
+    row["max_abs_beta_course_deg"] = 4.5
+    folder = write(tmp_path / "s", [lane_row("n", "none", beta=150.0, status="spun"), row])
+    (group,) = compare.groups(store.read_runs(folder))
+    table = compare.summarise(group, "none").table
+    assert table.at["direct", "stable"] == 1.0 and table.at["direct", "max_abs_beta_deg"] == 4.5
+    page = build_report(folder, tmp_path / "r", explore=False).read_text()
+    kpi_rows = re.findall(r"<tr class='kpi'>(.*?)</tr>", page)
+    direct = next(r for r in kpi_rows if '<td class="name">direct</td>' in r)
+    stable_cell = re.findall(r"<td>(.*?)</td>", direct)[-2]
+    assert "pass" in stable_cell  # the run table agrees with the summary's 1/1
+
+
+def test_a_bracket_in_a_users_name_is_not_taken_for_a_grid_tag(tmp_path):
+    rows = [lane_row("a", "none", maneuver="Lane change"), lane_row("b", "none", maneuver="Lane change [wet]"),
+            lane_row("c", "none", maneuver="Lane change [preview 0.4 s] [m_lim 6 kN m, m_th 3 kN m]")]  # fmt: skip
+    for row in rows:  # an old store: no untagged name in config_json, so the tags are read from the name
+        config = json.loads(row["config_json"])
+        config.pop("maneuver_name", None)
+        row["config_json"] = json.dumps(config)
+    folder = write(tmp_path / "s", rows)
+    names = sorted(g.maneuver for g in compare.groups(store.read_runs(folder)))
+    assert names == ["Lane change", "Lane change [wet]"]
+
+
+def test_no_best_variant_when_nothing_tells_them_apart(tmp_path):
+    rows = [lane_row(v, v, beta=3.0, pressure=0.0, hits=1, abs_s=0.0) for v in ("none", "direct")]
+    folder = write(tmp_path / "s", rows)
+    (group,) = compare.groups(store.read_runs(folder))
+    assert compare.summarise(group, "none").best == []
+    spun = [lane_row(v, v, beta=90.0 + k, status="spun") for k, v in enumerate(("none", "duisburg"))]
+    (group,) = compare.groups(store.read_runs(write(tmp_path / "spun", spun)))
+    assert compare.summarise(group, "none").best == []  # the "best" of two spinning cars is no answer
+
+
+def test_a_stored_run_takes_the_order_of_the_suite_that_met_it_last(tmp_path):
+    """Runs are skipped by content; the suite position the report orders by is refreshed on the
+    stored row (and only the row: the timeseries and the metrics stay as they were)."""
+    from conftest import BMW
+
+    from esp_cli import runner
+    from esp_cli.bundled import bundled_dir
+
+    m = runner.load_maneuver(bundled_dir("maneuvers") / "step_steer_iso7401.yaml")
+    first = runner.execute(runner.RunSpec(BMW, m, None, "none", "suite a", position=3, base_name=m.name), tmp_path)
+    ts_file = tmp_path / "timeseries" / f"{first[0].row['run_id']}.parquet"
+    before = ts_file.stat().st_mtime_ns
+    again = runner.execute(runner.RunSpec(BMW, m, None, "none", "suite b", position=1, base_name=m.name), tmp_path)
+    assert again[0].skipped
+    (row,) = store.read_runs(tmp_path).to_dict("records")
+    assert json.loads(row["config_json"])["suite_position"] == 1
+    assert row["t_response_s"] == first[0].row["t_response_s"]
+    assert ts_file.stat().st_mtime_ns == before

@@ -187,8 +187,8 @@ def test_no_annotation_no_hit_marks():
 def test_legend_names_variant_status_and_cone_hits(course_figure):
     (legend,) = course_figure.legends
     texts = [t.get_text() for t in legend.get_texts()]
-    assert texts[1] == "direct (ok), 1 cone hit"
-    assert texts[0] == "none (ok), 0 cone hits"
+    assert texts[1] == "direct (ok), 1 cone line hit"
+    assert texts[0] == "none (ok), 0 cone lines hit"
     assert len(texts) == 5
 
 

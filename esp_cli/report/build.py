@@ -28,6 +28,7 @@ import json
 import math
 import multiprocessing
 import os
+import shutil
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -37,7 +38,7 @@ import pandas as pd
 
 from .. import __version__, store
 from ..errors import InputError
-from ..kpi import KPI_COLUMNS, LANE_CHANGE_TYPES, VARIANT_ORDER, header, variant_rank
+from ..kpi import KPI_COLUMNS, VARIANT_ORDER, header, variant_rank
 from . import compare
 from .compare import Group, Summary
 
@@ -164,7 +165,12 @@ def _one_direction(runs: pd.DataFrame) -> tuple[pd.DataFrame, str | None]:
 
 
 def _representative(group: Group) -> tuple[pd.DataFrame, str]:
-    """One run per variant for the time-series figure, and the sentence that says which."""
+    """One run per variant for the time-series figure, and the sentence that says which.
+
+    Monte Carlo: the first sample. A sweep: the point nearest the middle of every swept
+    parameter that every variant ran (a leaf a variant does not have, such as `none`'s ESP
+    parameters, matches any value). Then one direction (left first) for all, and for the sine
+    with dwell each variant's largest amplitude."""
     main = group.main
     notes = []
     if group.monte_carlo:
@@ -172,32 +178,49 @@ def _representative(group: Group) -> tuple[pd.DataFrame, str]:
         main = main[main["sample_key"] == first]
         notes.append(f"Monte Carlo sample {int(first)}")
     if group.swept:
-        target = {}
-        for param in group.swept:
-            values = np.sort(group.leaves.loc[main.index, param].dropna().unique())
-            if values.size:
-                target[param] = values[(values.size - 1) // 2]  # the middle value (lower middle)
-        chosen = []
-        for _, block in main.groupby("variant", sort=False):
-            lv = group.leaves.loc[block.index]
-            mismatch = sum(
-                (~np.isclose(lv[p].to_numpy(float), v) & lv[p].notna().to_numpy()).astype(int)
-                for p, v in target.items()
-            )
-            chosen.append(block.index[int(np.argmin(mismatch))])
-        main = main.loc[chosen]
+        main, point, missing = _middle_point(group, main)
         notes.append(
-            ", ".join(f"{compare.parameter_label(p)} {compare.parameter_value(p, v):g}" for p, v in target.items())
+            ", ".join(f"{compare.parameter_label(p)} {compare.parameter_value(p, v):g}" for p, v in point.items())
         )
+        if missing:
+            notes.append(f"not run there: {', '.join(missing)}")
     main, direction = _one_direction(main)
     if direction:
         notes.append(f"{direction}-hand runs")
     if group.kind == "sine_with_dwell":
-        main = main.sort_values("amplitude_deg").groupby("variant", sort=False).tail(1)
+        main = main.sort_values("amplitude_deg", kind="stable").groupby("variant", sort=False).tail(1)
         notes.append("each variant's largest amplitude")
     main = main.drop_duplicates("variant", keep="first")
     main = main.iloc[np.argsort([variant_rank(v) for v in main["variant"]], kind="stable")]
     return main, "; ".join(notes)
+
+
+def _middle_point(group: Group, main: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, float], list[str]]:
+    """(the runs at the chosen point, the point, the variants that have no run there)."""
+    params = group.swept
+    lv = group.leaves.loc[main.index, params].astype(float)
+    levels = {p: np.sort(lv[p].dropna().unique()) for p in params}
+    candidates = lv.dropna().drop_duplicates()
+    if candidates.empty:
+        candidates = lv.drop_duplicates()
+    variants = list(dict.fromkeys(main["variant"]))
+    best = None
+    for _, point in candidates.iterrows():
+        hit = np.ones(len(lv), dtype=bool)
+        for p in params:
+            if np.isfinite(point[p]):
+                hit &= np.isclose(lv[p].to_numpy(), point[p]) | lv[p].isna().to_numpy()
+        covered = set(main.loc[hit, "variant"])
+        distance = sum(
+            abs(int(np.argmin(np.abs(levels[p] - point[p]))) - (len(levels[p]) - 1) / 2)
+            for p in params
+            if np.isfinite(point[p]) and levels[p].size
+        )
+        score = (len(variants) - len(covered), distance)
+        if best is None or score < best[0]:
+            best = (score, hit, point, [v for v in variants if v not in covered])
+    _, hit, point, missing = best
+    return main[hit], {p: float(point[p]) for p in params if np.isfinite(point[p])}, missing
 
 
 def _figure_path(out_dir: Path, group: Group, purpose: str, run_ids) -> Path:
@@ -229,6 +252,10 @@ def _delta(value: float, col: compare.Column, against: str) -> str:
     return f'<span class="d{verdict}">Δ {text} vs {_e(against)}</span>'
 
 
+# Columns that also show their paired change against the report's starting point (DESIGN §8's claims).
+VS_START = frozenset({"max_abs_beta_deg", "max_brake_pressure_bar", "stabilisation_time_s"})
+
+
 def _cell(summary: Summary, variant: str, col: compare.Column, spread: bool) -> str:
     t = summary.table
     value = t.at[variant, col.name]
@@ -250,10 +277,12 @@ def _cell(summary: Summary, variant: str, col: compare.Column, spread: bool) -> 
         parts.append(_range(t, variant, col.name))
     if variant != summary.baseline:
         parts.append(_delta(t.at[variant, f"{col.name}_delta"], col, summary.baseline))
-    if col.name == "max_brake_pressure_bar" and variant != compare.STARTING_POINT and compare.STARTING_POINT in t.index:
-        start = t.at[compare.STARTING_POINT, col.name]
-        if math.isfinite(value) and math.isfinite(start) and start > 0:
-            parts.append(f'<span class="d">{100 * value / start:.0f} % of {compare.STARTING_POINT}</span>')
+    start = compare.STARTING_POINT
+    if col.name in VS_START and variant not in (start, summary.baseline) and start in t.index:
+        parts.append(_delta(t.at[variant, f"{col.name}_vs_start"], col, start))
+        reference = t.at[start, col.name]
+        if col.name == "max_brake_pressure_bar" and math.isfinite(value) and value > 0 and reference > 0:
+            parts.append(f'<span class="d">{100 * value / reference:.0f} % of {start}</span>')
     return "<td>" + "".join(parts) + "</td>"
 
 
@@ -277,10 +306,11 @@ def _summary_rows(summary: Summary, link: str | None, with_group: bool) -> str:
             f'<tr class="group"><th colspan="{len(summary.columns) + 3}">{title}'
             f'<span class="note"> · {_e(what)}</span></th></tr>'
         )
-    rows.append(f'<tr><th class="name">variant</th><th>runs</th>{heads}<th>best</th></tr>')
+    counted = "series" if g.kind == "sine_with_dwell" else "runs"  # a series: one direction at one point
+    rows.append(f'<tr><th class="name">variant</th><th>{counted}</th>{heads}<th>best</th></tr>')
     for variant in summary.table.index:
         cells = "".join(_cell(summary, variant, c, spread) for c in summary.columns)
-        star = '<span class="star">&#9733; best</span>' if variant == summary.best else ""
+        star = '<span class="star">&#9733; best</span>' if variant in summary.best else ""
         rows.append(
             f'<tr class="cmp" data-variant="{_e(variant)}"><td class="name">{_swatch(variant)}{_e(variant)}'
             f"</td><td>{summary.table.at[variant, 'n']:.0f}</td>{cells}<td>{star}</td></tr>"
@@ -322,23 +352,16 @@ def _kpi_table(g: Group) -> str:
         + "<th>stable</th><th>verdict</th>"
     )
     rows = []
+    stable = compare.is_stable(runs)  # the summary's criterion, run by run
     for idx, r in runs.iterrows():
         cells = [f'<td class="name">{_e(r["variant"])}</td>']
         for p in params:
             v = g.leaves.at[idx, p]
             cells.append(f"<td>{_num(compare.parameter_value(p, v)) if pd.notna(v) else '–'}</td>")
         cells += [f"<td>{_fmt(r.get(k))}</td>" for k in head[1:]]
-        cells.append(f"<td>{_fmt(_stable(r, g))}</td><td>{_fmt(_verdict(r))}</td>")
+        cells.append(f"<td>{_fmt(bool(stable[idx]))}</td><td>{_fmt(_verdict(r))}</td>")
         rows.append("<tr class='kpi'>" + "".join(cells) + "</tr>")
     return f"<div class='scroll'><table class='kpi-table'><tr>{cells_head}</tr>{''.join(rows)}</table></div>"
-
-
-def _stable(r: pd.Series, g: Group) -> bool:
-    ok = r["status"] == "ok"
-    if r["maneuver_type"] in LANE_CHANGE_TYPES:
-        beta = r.get("max_abs_beta_deg")
-        return bool(ok and pd.notna(beta) and beta < compare.BETA_STABLE_DEG)
-    return bool(ok)
 
 
 def _verdict(r: pd.Series):
@@ -458,8 +481,12 @@ def build_report(
         )
     figures = out_dir / "figures"
     figures.mkdir(parents=True, exist_ok=True)
-    for old in figures.glob("*.png"):  # a re-render leaves no figure of an earlier one behind
+    # a re-render leaves nothing of an earlier one behind (figures, sweep pages, the explorer)
+    for old in [*figures.glob("*.png"), *out_dir.glob("sweep_*.html")]:
         old.unlink()
+    if not explore:
+        (out_dir / "explore.html").unlink(missing_ok=True)
+        shutil.rmtree(out_dir / "explore", ignore_errors=True)
     jobs = jobs or max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
 
     all_groups = compare.groups(runs)
@@ -507,9 +534,9 @@ def build_report(
     store_text = os.path.relpath(store_dir.resolve(), out_dir.resolve())  # never a machine's absolute path
     legend = " ".join(f"{_swatch(v)}{_e(v)}" for v in VARIANT_ORDER)
     rule = (
-        "Best: the first variant by larger stable share, larger FMVSS 126 pass share, fewer cone hits, "
+        "Best: the first variant by larger stable share, larger FMVSS 126 pass share, fewer cone lines hit, "
         "larger settled share, shorter settling time, smaller max |β|, larger worst margin, lower peak pressure. "
-        "Stable: not spun and, in a lane change, |β| &lt; 5° inside the course (cone hits are counted apart). "
+        "Stable: not spun and, in a lane change, |β| &lt; 5° inside the course (cone lines hit, i.e. gate boundaries a body corner crossed, are counted apart). "
         "Settles: |β| &lt; 2° "
         "and yaw-rate error &lt; 3 deg/s from then on, at least 1 s before the run ends. Sweeps and Monte Carlo: "
         "medians (range below); Δ: median of the differences paired by point and sample."
@@ -517,7 +544,7 @@ def build_report(
     body = f"""<h1>ESP comparison report</h1>
 <p>Store <code>{_e(store_text)}</code> (relative to this report), {len(runs)} runs, esp {_e(__version__)}.
 Baseline: <b>{_e(baseline)}</b>; the report's starting point <b>{compare.STARTING_POINT}</b> is shown beside it
-for peak pressure. Variants: {legend}{explore_link}.</p>
+for max |β|, settling time and peak pressure. Variants: {legend}{explore_link}.</p>
 <h2 id="summary">Which variant, by how much</h2>
 <div class="scroll"><table id="summary">{"".join(summary_rows)}</table></div>
 <p class="note">{rule}</p>
@@ -556,7 +583,12 @@ def _run_label(r, g: Group) -> str:
 
 def _section(g: Group, summary: Summary, images: list[Path], note: str, out_dir: Path, link: str | None) -> str:
     title = f"{g.maneuver} — {g.vehicle}"
-    best = f"Best: <b>{_e(summary.best)}</b>." if summary.best else ""
+    if summary.best:
+        best = f"Best: <b>{_e(', '.join(summary.best))}</b>{' (tied)' if len(summary.best) > 1 else ''}."
+    else:
+        best = "No variant is best: nothing in the comparison tells them apart (or none is stable)."
+    if summary.baseline not in summary.table.index:
+        best += f" This maneuver has no {_e(summary.baseline)} run: no deltas against it."
     imgs = "".join(_img(p, out_dir, title) for p in images)
     shown = f'<p class="note">Time series: {_e(note)}.</p>' if note else ""
     if link:
@@ -612,7 +644,8 @@ def _sweep_page(g: Group, summary: Summary, out_dir: Path, tasks: list, link: st
         images.append(png)
     if g.monte_carlo:
         png = _figure_path(out_dir, g, "distribution", g.runs["run_id"])
-        pair = "point" if not any(p.startswith("esp.") for p in g.swept) else "plant_point"
+        reference = compare._reference(values, summary.baseline)
+        pair = reference["_key"].iloc[0] if not reference.empty else "point"  # as the summary's deltas pair
         tasks.append(
             (
                 "distribution",

@@ -71,7 +71,11 @@ SWD_LIMIT_1750 = 0.20  # S5.2.2: r(COS + 1.75 s) <= 20 %
 SWD_Y_MIN_M = 1.83  # S5.2.3: |Y(BOS + 1.07 s)| >= 1.83 m at amplitudes >= 5A (vehicles <= 3500 kg)
 SETTLE_BEFORE_END_S = 1.0  # a run "settles" when its last out-of-band instant is this long before its end
 
-_TAGS = re.compile(r"(?: \[[^\[\]]*\])+$")
+# The tags the runner appends for a suite's grid and ESP grid ("[mu 0.3, 100 km/h, preview 0.4 s]",
+# "[m_lim 6 kN m, m_th 3 kN m]"); any other bracket is part of the user's name. Stores written
+# since the report's rewrite carry the untagged name in config_json ("maneuver_name").
+_TAG = r"(?:mu [-+.\deE]+|[-+.\deE]+ km/h|preview [-+.\deE]+ s|m_(?:lim|th) [-+.\deE]+ kN m)"
+_TAGS = re.compile(rf"(?: \[{_TAG}(?:, {_TAG})*\])+$")
 _SERIES_SUFFIX = re.compile(r": (?:left|right|SIS)$")
 
 # Leaves of config_json that differ between runs for reasons other than a sweep.
@@ -138,7 +142,8 @@ def prepare(runs: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
     leaves as a frame on the same index)."""
     runs = runs.reset_index(drop=True).copy()
     leaves = pd.DataFrame([_leaves(c) for c in runs["config_json"]], index=runs.index)
-    runs["base"] = runs["maneuver"].map(base_name)
+    names = leaves.pop("_name") if "_name" in leaves else pd.Series(None, index=runs.index, dtype=object)
+    runs["base"] = [n if isinstance(n, str) else base_name(m) for n, m in zip(names, runs["maneuver"], strict=True)]
     runs["position"] = leaves.pop("_position") if "_position" in leaves else math.nan
     runs["sample_key"] = runs["sample"].astype("Float64").fillna(-1).astype(float)
     return runs, leaves
@@ -236,11 +241,9 @@ def run_values(group: Group) -> pd.DataFrame:
     """Per main run of the group: the comparison figures of one run, plus its pairing key."""
     main = group.main
     lane = group.kind in LANE_CHANGE_TYPES
-    beta = main["max_abs_beta_deg"].astype(float)
-    if lane and "max_abs_beta_course_deg" in main:  # the course is the test; the run goes on 150 m past it
-        beta = main["max_abs_beta_course_deg"].astype(float).fillna(beta)
+    beta = stable_beta_deg(main) if lane else main["max_abs_beta_deg"].astype(float)
     ok = main["status"] == "ok"
-    stable = ok & (beta < BETA_STABLE_DEG) if lane else ok
+    stable = is_stable(main)
     duration = main["duration_s"].astype(float)
     settle = main["stabilisation_time_s"].astype(float)
     settled = ok & (settle <= duration - SETTLE_BEFORE_END_S)
@@ -297,9 +300,10 @@ def series_values(group: Group) -> pd.DataFrame:
                 "point": point,
                 "plant_point": plant.loc[block.index[0]],
                 "swd_passed": float(bool(passed)),
-                "margin_1000_pp": float(np.nanmin(100 * (SWD_LIMIT_1000 - block["ratio_cos_1000"].astype(float)))),
-                "margin_1750_pp": float(np.nanmin(100 * (SWD_LIMIT_1750 - block["ratio_cos_1750"].astype(float)))),
-                "margin_y_m": float(np.nanmin(y - SWD_Y_MIN_M)) if y.notna().any() else math.nan,
+                # pandas' min skips NaN and gives NaN when all are (no all-NaN warning)
+                "margin_1000_pp": float((100 * (SWD_LIMIT_1000 - block["ratio_cos_1000"].astype(float))).min()),
+                "margin_1750_pp": float((100 * (SWD_LIMIT_1750 - block["ratio_cos_1750"].astype(float))).min()),
+                "margin_y_m": float((y - SWD_Y_MIN_M).min()),
                 "max_brake_pressure_bar": float(block["max_brake_pressure_bar"].astype(float).max()),
                 "max_abs_beta_deg": float(block["max_abs_beta_deg"].astype(float).max()),
                 "stable": float((block["status"] == "ok").all()),
@@ -330,8 +334,8 @@ class Column:
 
 LANE_COLUMNS = (
     Column("stable", "stable", "", "higher", share=True),
-    Column("cone_hits", "cone hits", "", "lower"),
-    Column("max_abs_beta_deg", "max |β|", "deg", "lower"),
+    Column("cone_hits", "cone lines hit", "", "lower"),
+    Column("max_abs_beta_deg", "max |β| in the course", "deg", "lower"),
     Column("settled", "settles", "", "higher", share=True),
     Column("stabilisation_time_s", "settling time", "s", "lower"),
     Column("max_brake_pressure_bar", "peak pressure", "bar", "lower"),
@@ -388,7 +392,7 @@ class Summary:
     baseline: str
     columns: tuple[Column, ...]
     table: pd.DataFrame  # index variant; per column: value, n, and f"{name}_delta", f"{name}_lo", f"{name}_hi"
-    best: str | None
+    best: list[str]  # the best variants (several when tied, none when nothing tells them apart)
 
 
 def _aggregate(values: pd.Series, share: bool) -> float:
@@ -445,10 +449,12 @@ def _paired_delta(mine: pd.DataFrame, reference: pd.DataFrame, col: Column) -> f
     return float(diffs.sum()) if col.share else float(np.median(diffs))
 
 
-def _best(table: pd.DataFrame, columns: tuple[Column, ...]) -> str | None:
-    """The first variant by :data:`RANKING` over the columns this kind shows (ties: variant order)."""
-    if table.empty:
-        return None
+def _best(table: pd.DataFrame, columns: tuple[Column, ...]) -> list[str]:
+    """The variants first by :data:`RANKING` over the columns this kind shows: one, or several
+    when they tie on every criterion; none when all tie (nothing tells them apart) or none is
+    stable at all."""
+    if len(table) < 2:
+        return []
     names = {c.name for c in columns}
     candidates = list(table.index)
     for name, better in RANKING:
@@ -459,7 +465,28 @@ def _best(table: pd.DataFrame, columns: tuple[Column, ...]) -> str | None:
             continue
         target = scores.max() if better == "higher" else scores.min()
         candidates = [v for v in candidates if np.isclose(scores[v], target, rtol=1e-9, atol=1e-12)]
-    return sorted(candidates, key=lambda v: (variant_rank(v), v))[0]
+    if len(candidates) == len(table):
+        return []
+    share = next((c.name for c in columns if c.share), None)
+    if share is not None and not (table.loc[candidates, share].astype(float) > 0).any():
+        return []  # the "best" of cars that all spin or fail is no recommendation
+    return sorted(candidates, key=lambda v: (variant_rank(v), v))
+
+
+def stable_beta_deg(runs: pd.DataFrame) -> pd.Series:
+    """The |β| a lane change's stability is judged on (deg): inside the course where the store
+    has it (ISO 3888-1: the run goes on 150 m past the last gate), else over the whole run."""
+    beta = runs["max_abs_beta_deg"].astype(float)
+    if "max_abs_beta_course_deg" in runs:
+        beta = runs["max_abs_beta_course_deg"].astype(float).fillna(beta)
+    return beta
+
+
+def is_stable(runs: pd.DataFrame) -> pd.Series:
+    """Per run: not spun and, in a lane change, |β| < 5° (:func:`stable_beta_deg`); else status ok."""
+    ok = runs["status"] == "ok"
+    lane = runs["maneuver_type"].isin(LANE_CHANGE_TYPES)
+    return ok & (~lane | (stable_beta_deg(runs) < BETA_STABLE_DEG))
 
 
 __all__ = ["VARIANT_ORDER", "Group", "Summary", "groups", "summarise", "columns_for", "values_for", "key_of"]

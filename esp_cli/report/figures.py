@@ -124,8 +124,9 @@ def _run_label(run: pd.Series, with_hits: bool) -> str:
         return label
     hits = run.get("cone_hits")
     if hits is None or pd.isna(hits):
-        return f"{label}, cone hits n/a"
-    return f"{label}, {int(hits)} cone hit{'' if int(hits) == 1 else 's'}"
+        return f"{label}, cone lines n/a"
+    # the metric counts gate boundaries (gate x side) crossed, not cones: say so
+    return f"{label}, {int(hits)} cone line{'' if int(hits) == 1 else 's'} hit"
 
 
 def _draw_course(ax, gates: list[list[float]], with_cones: bool) -> dict[tuple[int, str], np.ndarray]:
@@ -331,7 +332,8 @@ def _build_run_figure(runs: pd.DataFrame, series: dict[str, pd.DataFrame], title
 def run_metadata(runs: pd.DataFrame) -> dict[str, str]:
     """PNG text chunks naming the runs a figure draws: a reader (or a test) can tell which runs a
     picture shows without trusting its file name."""
-    return {"Description": "esp runs: " + " ".join(map(str, runs["run_id"]))}
+    ids = runs["run_id"] if "run_id" in runs else []
+    return {"Description": "esp runs: " + " ".join(map(str, ids))}
 
 
 def run_figure(
@@ -356,7 +358,7 @@ def run_figure(
       (N·m, limit thin dashed, not drawn when infinite or ≥ 1e5);
     * brake pressure (bar) of FL, FR, RL and RR, one panel each.
 
-    ``note`` is printed under the title. One legend for the figure: "variant (status), N cone hits".
+    ``note`` is printed under the title. One legend for the figure: "variant (status), N cone lines hit".
     """
     with matplotlib.rc_context({"text.usetex": False}):  # tick labels are made at draw time: keep it off there too
         fig = build_run_figure(runs, series, title, note)

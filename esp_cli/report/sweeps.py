@@ -110,7 +110,10 @@ def heatmap_figure(
         grids = []
         for variant in variants:
             mine = values[values["variant"] == variant]
-            table = mine.pivot_table(index=py, columns=px, values=col.name, aggfunc="median")
+            if mine[[px, py]].isna().all().any():  # a variant without one of the parameters (none: no ESP): flat
+                grids.append(np.full((len(ys), len(xs)), _centre(mine[col.name], col.share)))
+                continue
+            table = mine.pivot_table(index=py, columns=px, values=col.name, aggfunc="mean" if col.share else "median")
             grids.append(table.reindex(index=ys, columns=xs).to_numpy(dtype=float))
         finite = np.concatenate([g[np.isfinite(g)] for g in grids]) if grids else np.array([])
         lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
@@ -120,7 +123,9 @@ def heatmap_figure(
             image = ax.imshow(grid, origin="lower", aspect="auto", cmap=cmap, vmin=lo, vmax=hi if hi > lo else lo + 1)
             for (r, c), value in np.ndenumerate(grid):
                 if np.isfinite(value):
-                    ax.text(c, r, f"{value:.3g}", ha="center", va="center", fontsize=6, color="w")
+                    shade = image.cmap(image.norm(value))  # text dark on light cells, light on dark ones
+                    light = 0.299 * shade[0] + 0.587 * shade[1] + 0.114 * shade[2] > 0.55
+                    ax.text(c, r, f"{value:.3g}", ha="center", va="center", fontsize=6, color="k" if light else "w")
             ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs], fontsize=7)
             ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys], fontsize=7)
             if i == 0:
@@ -134,6 +139,13 @@ def heatmap_figure(
     fig.savefig(path, dpi=80)
     plt.close(fig)
     return path
+
+
+def _centre(values: pd.Series, share: bool) -> float:
+    values = values.astype(float).dropna()
+    if values.empty:
+        return float("nan")
+    return float(values.mean() if share else values.median())
 
 
 def distribution_figure(
