@@ -135,7 +135,8 @@ def _render(tasks: list[tuple[str, dict]], jobs: int, progress: PROGRESS | None)
     total = len(tasks)
     if progress:
         progress(0, total, "figures")
-    if jobs <= 1 or total <= 2 or "fork" not in multiprocessing.get_all_start_methods():
+    # a pool pays off from a handful of figures (forking and importing cost about a figure each)
+    if jobs <= 1 or total <= 4 or "fork" not in multiprocessing.get_all_start_methods():
         for k, (name, kwargs) in enumerate(tasks, 1):
             _task(name, kwargs)
             if progress:
