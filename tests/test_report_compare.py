@@ -142,8 +142,8 @@ def test_deltas_pair_runs_by_sample_and_sweep_point(tmp_path):
     page = sweep_pages[0].read_text()
     # the statistics table: median and 90 % interval of the paired differences
     d = np.subtract(betas_esp, betas_none)
-    row = re.search(r"<tr class='stat'><td class=\"name\">max \|β\| in the course \(deg\)</td><td class=\"name\">redesigned</td>"
-                    r"((?:<td>[^<]*</td>){6})", page)  # fmt: skip
+    row = re.search(r"<tr class='stat'><td class=\"name\">max \|β\| in the course \(deg\)</td>"
+                    r"<td class=\"name\">redesigned</td>((?:<td>[^<]*</td>){6})", page)  # fmt: skip
     assert row, page[:2000]
     cells = re.findall(r"<td>([^<]*)</td>", row.group(1))
     assert [float(c) for c in cells[3:]] == pytest.approx(
@@ -302,7 +302,6 @@ def test_a_stored_run_takes_the_order_of_the_suite_that_met_it_last(tmp_path):
     """Runs are skipped by content; the suite position the report orders by is refreshed on the
     stored row (and only the row: the timeseries and the metrics stay as they were)."""
     from conftest import BMW
-
     from esp_cli import runner
     from esp_cli.bundled import bundled_dir
 

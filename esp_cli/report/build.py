@@ -537,7 +537,8 @@ def build_report(
     rule = (
         "Best: the first variant by larger stable share, larger FMVSS 126 pass share, fewer cone lines hit, "
         "larger settled share, shorter settling time, smaller max |β|, larger worst margin, lower peak pressure. "
-        "Stable: not spun and, in a lane change, |β| &lt; 5° inside the course (cone lines hit, i.e. gate boundaries a body corner crossed, are counted apart). "
+        "Stable: not spun and, in a lane change, |β| &lt; 5° inside the course (cone lines hit, i.e. gate "
+        "boundaries a body corner crossed, are counted apart). "
         "Settles: |β| &lt; 2° "
         "and yaw-rate error &lt; 3 deg/s from then on, at least 1 s before the run ends. Sweeps and Monte Carlo: "
         "medians (range below); Δ: median of the differences paired by point and sample."
