@@ -329,8 +329,9 @@ def cone_hit_boundaries(
 ) -> list[tuple[Any, str]]:
     """The gate boundaries the body crosses: one ``(gate.section, 'left' | 'right')`` per hit
     (:func:`cone_hit_spans` without the where)."""
-    return [(section, side) for section, side, _, _ in cone_hit_spans(ts, gates, body_length, body_width,
-                                                                      body_centre_ahead)]
+    return [
+        (section, side) for section, side, _, _ in cone_hit_spans(ts, gates, body_length, body_width, body_centre_ahead)
+    ]
 
 
 def centre_line_heading(centre_line: PathFunction, h: float = 1e-3) -> Callable[[Any], np.ndarray]:

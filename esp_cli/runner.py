@@ -1008,6 +1008,7 @@ def _circle_gradient(ts: pd.DataFrame, extra: dict, m: Maneuver, vehicle) -> flo
 
 # --------------------------------------------------------------------------- the command
 
+
 def _fmt(value) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
