@@ -16,7 +16,9 @@ BETA_STABLE_DEG        |β| bound of a stable lane change (deg), DESIGN §8 / th
 
 from __future__ import annotations
 
-VARIANT_ORDER: tuple[str, ...] = ("none", "direct", "duisburg", "improved", "redesigned")
+from .constants import VARIANTS
+
+VARIANT_ORDER: tuple[str, ...] = VARIANTS
 
 #: A lane change is stable when the car did not spin and |β| stayed below this (deg): the
 #: report's criterion for its four conclusions (DESIGN §8, "keeps |β| below 5°").

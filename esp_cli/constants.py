@@ -1,0 +1,22 @@
+"""Physical and numerical constants shared by the plant, the ESP, the runner and the metrics.
+
+One definition each (the values the project has always used; changing one moves every result):
+
+=========================  =========  =============================================================
+name                       value      meaning
+=========================  =========  =============================================================
+``G``                      9.81       gravitational acceleration, m/s² (DESIGN §2; not 9.80665)
+``PLANT_STEP_S``           1e-3       the plant's integration step, s (the ESP samples a multiple)
+``NO_TORQUE_LIMIT_NM``     1e6        engine-torque limit meaning "no limit", N·m
+``DIVERGED_SPEED_MPS``     150        faster than this is a numerical runaway, not a car, m/s
+``VARIANTS``               ...        the ESP variants in their fixed order (DESIGN §4.3)
+=========================  =========  =============================================================
+"""
+
+from __future__ import annotations
+
+G = 9.81
+PLANT_STEP_S = 1e-3
+NO_TORQUE_LIMIT_NM = 1e6
+DIVERGED_SPEED_MPS = 150.0
+VARIANTS: tuple[str, ...] = ("none", "direct", "duisburg", "improved", "redesigned")
