@@ -17,9 +17,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from esp_cli import runner, store
+from esp_cli import store, suites
 from esp_cli.bundled import bundled_dir
-from esp_cli.report.build import build_report
+from esp_cli.reporting.build import build_report
 
 
 def _walls(work: Path, reps: int, jobs: int | None) -> list[float]:
@@ -37,7 +37,7 @@ def main() -> None:
     args = parser.parse_args()
     work = Path(tempfile.mkdtemp(prefix="esp-report-bench-"))
     t0 = time.perf_counter()
-    runner.run_target(bundled_dir("maneuvers") / "esp_sensitivity.yaml", None, None, work / "store", False, jobs=2)
+    suites.run_target(bundled_dir("maneuvers") / "esp_sensitivity.yaml", None, None, work / "store", False, jobs=2)
     built = time.perf_counter() - t0
     n_runs = len(store.read_runs(work / "store"))
     parallel = _walls(work, args.reps, None)

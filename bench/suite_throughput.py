@@ -24,7 +24,7 @@ from pathlib import Path
 
 import yaml
 
-from esp_cli import runner
+from esp_cli import suites
 
 SUITE = {
     "name": "throughput",
@@ -39,7 +39,7 @@ SUITE = {
 def timed(suite: Path, folder: Path, jobs: int) -> tuple[float, int]:
     shutil.rmtree(folder, ignore_errors=True)
     t0 = time.perf_counter()
-    lines = runner.run_target(suite, None, None, folder, False, jobs=jobs)
+    lines = suites.run_target(suite, None, None, folder, False, jobs=jobs)
     wall = time.perf_counter() - t0
     count = int(lines[0].split(" runs")[0])
     return wall, count

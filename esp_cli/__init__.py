@@ -1,4 +1,16 @@
-"""esp: a stand-alone Electronic Stability Program for vehicle simulation."""
+"""esp: a stand-alone Electronic Stability Program for vehicle simulation.
+
+``import esp_cli`` offers what the command line does (:mod:`esp_cli.api`)::
+
+    import esp_cli
+
+    runs = esp_cli.run("iso3888_1_100kmh", variant="redesigned", store="results")
+    results = esp_cli.read_store("results")
+    ts = results.timeseries(runs.run_id[0])
+    esp_cli.report("results", "report")
+
+The functions are loaded on first use, so importing the package stays cheap.
+"""
 
 from importlib.metadata import PackageNotFoundError, version
 
@@ -6,3 +18,14 @@ try:
     __version__ = version("esp")
 except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.1.0"
+
+_API = ("run", "calibrate", "read_store", "report", "Calibration", "Results")
+__all__ = ["__version__", *_API]
+
+
+def __getattr__(name: str):
+    if name in _API:
+        from . import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'esp_cli' has no attribute {name!r}")

@@ -19,13 +19,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .constants import PLANT_STEP_S as DT
+from .constants import G
 from .simulate import STATUS_OK, actuation_array, simulate
 from .vehicle import signals as s
 from .vehicle.linear import SingleTrack
 from .vehicle.model import initial_state, static_cornering_stiffness
 
-G = 9.81
-DT = 1e-3
 LOCKED_SLIP = -0.9  # a wheel turning at less than a tenth of its ground speed
 
 

@@ -82,7 +82,7 @@ def _table_summary(path: Path) -> str:
 
 
 def _suite_summary(path: Path) -> str:
-    from .runner import plan
+    from .suites import plan
 
     specs = plan(path)
     return f"{path}: suite: {len(specs)} run specifications (series expand further when run)"
@@ -92,8 +92,10 @@ def _suite_summary(path: Path) -> str:
 def check(files: Annotated[list[Path], typer.Argument(help="Vehicle, maneuver or suite YAML files.")]) -> None:
     """Validate YAML files and print a one-line summary of each."""
     from .config.loader import read_yaml
-    from .runner import is_suite
+    from .maneuvers import registry
+    from .suites import is_suite
 
+    registry.names()  # every registered maneuver type's name is a valid `type`
     failed = False
     for path in files:
         try:
@@ -141,7 +143,7 @@ def run(
 ) -> None:
     """Run a maneuver or a suite into the results store and print a KPI table."""
     from .bundled import resolve_vehicle
-    from .runner import resolve_maneuver, run_target
+    from .suites import resolve_maneuver, run_target
 
     try:
         if characteristics:
@@ -150,7 +152,7 @@ def run(
             for line in run_demo(resolve_vehicle(vehicle or "bmw_530i_e60")):
                 typer.echo(line)
             return
-        from .parallel import default_jobs
+        from .suites.backends import default_jobs
 
         if durable:
             os.environ["ESP_STORE_SYNC"] = "1"  # read by every write, in the worker processes too
@@ -241,7 +243,7 @@ def report(
     ] = False,
 ) -> None:
     """Render the comparison report (HTML and PNG) of a results store; it never re-simulates."""
-    from .report.build import build_report
+    from .reporting.build import build_report
 
     try:
         if sys.stderr.isatty():  # a progress bar for people, not for logs

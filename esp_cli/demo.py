@@ -13,12 +13,11 @@ from pathlib import Path
 import numpy as np
 
 from .characteristics import abs_stop, max_lateral_acceleration, single_track, understeer_gradient
+from .constants import PLANT_STEP_S as DT
+from .constants import G
 from .simulate import STATUS_OK, actuation_array, simulate
 from .vehicle import signals as s
 from .vehicle.model import initial_state, load_vehicle
-
-DT = 1e-3
-G = 9.81
 
 
 def sine_steer(n_steps: int, dt: float, amplitude: float, frequency: float, start: float) -> np.ndarray:

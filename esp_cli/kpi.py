@@ -1,5 +1,6 @@
-"""Key performance indicators: which stored metrics each maneuver type shows, what people call
-them (with units), and which way is better.
+"""Key performance indicators: what people call the stored metrics (with units), and the fixed
+order of the variants. Which metrics a maneuver type shows is the type's own (its module in
+:mod:`esp_cli.maneuvers.types`, stored with each run).
 
 A neutral module below both the runner (its KPI table on the terminal) and the report (its
 tables and its "which variant, by how much" comparison); it imports nothing of the simulation.
@@ -7,7 +8,6 @@ tables and its "which variant, by how much" comparison); it imports nothing of t
 =====================  =========================================================================
 name                   meaning
 =====================  =========================================================================
-KPI_COLUMNS            per maneuver type, the runs-row metrics shown in KPI tables, in order
 LABELS                 per column, (human header, unit); the unit is "" for flags and counts
 VARIANT_ORDER          the fixed order of ESP variants in every table and figure
 BETA_STABLE_DEG        |β| bound of a stable lane change (deg), DESIGN §8 / the report's 5°
@@ -23,46 +23,6 @@ VARIANT_ORDER: tuple[str, ...] = VARIANTS
 #: A lane change is stable when the car did not spin and |β| stayed below this (deg): the
 #: report's criterion for its four conclusions (DESIGN §8, "keeps |β| below 5°").
 BETA_STABLE_DEG = 5.0
-
-#: Maneuver types driven through an ISO 3888 cone course.
-LANE_CHANGE_TYPES: frozenset[str] = frozenset({"iso3888_1", "iso3888_2", "iso3888_1_low_mu"})
-
-KPI_COLUMNS: dict[str, tuple[str, ...]] = {
-    "iso3888_1": (
-        "cone_hits",
-        "max_abs_beta_course_deg",
-        "max_abs_beta_deg",
-        "max_brake_pressure_bar",
-        "abs_active_s",
-        "stabilisation_time_s",
-        "swa_travel_deg",
-        "exit_speed_mps",
-    ),
-    "iso3888_2": (
-        "cone_hits",
-        "max_abs_beta_deg",
-        "max_abs_yaw_rate_degps",
-        "max_lateral_deviation_m",
-        "exit_speed_mps",
-    ),
-    "iso3888_1_low_mu": ("cone_hits", "max_abs_beta_deg", "max_lateral_deviation_m", "exit_speed_mps"),
-    "sis": ("sis_a_deg", "max_abs_ay_mps2"),
-    "sine_with_dwell": (
-        "r_peak_degps",
-        "ratio_cos_1000",
-        "ratio_cos_1750",
-        "y_bos_1070_m",
-        "max_brake_pressure_bar",
-        "swd_pass",
-    ),
-    "fishhook": ("max_abs_beta_deg", "max_roll_deg", "max_abs_ay_mps2"),
-    "j_turn": ("max_abs_beta_deg", "max_roll_deg", "max_abs_ay_mps2"),
-    "step_steer": ("t_response_s", "t_peak_s", "overshoot", "tb_factor"),
-    "steady_circle": ("understeer_gradient_deg_per_g", "max_abs_ay_mps2"),
-    "constant_steer": ("steady_yaw_rate_degps", "steady_side_slip_deg", "steady_ay_mps2"),
-    "straight_braking": ("stopping_distance_m", "mean_deceleration_mps2", "yaw_deviation_deg"),
-    "split_mu_braking": ("stopping_distance_m", "mean_deceleration_mps2", "yaw_deviation_deg", "heading_change_deg"),
-}
 
 LABELS: dict[str, tuple[str, str]] = {
     # identification

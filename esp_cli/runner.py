@@ -29,9 +29,9 @@ from pydantic import ValidationError
 from . import __version__, metrics, store
 from .bundled import bundled_dir, is_file, resolve_vehicle
 from .characteristics import single_track
-from .config import sampling
 from .config.loader import read_yaml, validate
-from .config.maneuver import LANE_CHANGES, Maneuver, Suite
+from .config.maneuver import LANE_CHANGES, Maneuver
+from .config.suite import Suite
 from .driver.path import DriverParams
 from .errors import InputError
 from .esp.controller import N_CTRL_OUT, O_ACTIVE, O_BETA_DES, O_M, O_R_DES, VARIANT_IDS, ControllerParams, new_state
@@ -40,6 +40,7 @@ from .kpi import KPI_COLUMNS, VARIANT_ORDER
 from .maneuvers import courses, signals
 from .road import patch, split_mu_patches
 from .simulate import STATUS_OK, STEER_PATH, STEER_PRESCRIBED, EspLoop, actuation_array, no_esp, run_loop
+from .suites import sampling
 from .vehicle import signals as s
 from .vehicle.model import build_plant, check_plant, initial_state, load_vehicle
 
@@ -1075,7 +1076,7 @@ def run_target(
     the store is the same as a serial run's (same run ids, same metrics). ``progress`` is
     a text stream for the progress bar, or None.
     """
-    from .parallel import Progress, run_all
+    from .suites.backends import Progress, run_all
 
     if store_dir.exists() and not store_dir.is_dir():
         raise InputError(store_dir, "--store", "exists and is not a folder")

@@ -4,7 +4,8 @@
 optionally with the speed controller on the pedals and the preview driver on the
 steering wheel, and records the sensor record every ``out_every`` steps. It stops early
 when the state diverges (NaN/inf or a runaway speed) and reports that in its status,
-so a diverging run is recorded, never silently written.
+so a diverging run is recorded, never silently written (the criterion is the plant's
+:func:`~esp_cli.vehicle.plant.is_diverged`, re-exported here).
 """
 
 from __future__ import annotations
@@ -14,12 +15,13 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .constants import NO_TORQUE_LIMIT_NM, PLANT_STEP_S
 from .driver.path import DriverParams, preview_steer
 from .driver.speed import speed_control
 from .esp.controller import LIMIT_OFF, N_CTRL_OUT, ControllerParams, controller_step, new_state
 from .jit import hot
 from .vehicle import signals as s
-from .vehicle.plant import DIVERGED_SPEED, plant_step
+from .vehicle.plant import is_diverged, plant_step
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
@@ -27,13 +29,6 @@ STEER_PRESCRIBED = 0
 STEER_PATH = 1
 _NO_PATH = (np.array([0.0, 1.0]), np.zeros(2))
 _NO_DRIVER = DriverParams(1.0, 1.0, 0.0, 1.0, 1.0, 1.0)
-
-
-@hot
-def is_diverged(state) -> bool:
-    """NaN/inf in the chassis or wheel states, or a runaway speed."""
-    v = math.sqrt(state[s.VX] ** 2 + state[s.VY] ** 2)
-    return not (v < DIVERGED_SPEED) or not math.isfinite(state[s.R] + state[s.OMEGA] + state[s.PHI])
 
 
 @hot
@@ -140,7 +135,7 @@ def no_esp(rows: int = 1) -> EspLoop:
     )
 
 
-def actuation_array(n_steps: int, torque_limit: float = 1e6) -> np.ndarray:
+def actuation_array(n_steps: int, torque_limit: float = NO_TORQUE_LIMIT_NM) -> np.ndarray:
     """A (n_steps, N_ACT) actuation history: no input, clutch engaged, no torque limit."""
     act = np.zeros((n_steps, s.N_ACT))
     act[:, s.TORQUE_LIMIT] = torque_limit
@@ -152,7 +147,7 @@ def simulate(
     plant,
     state0: np.ndarray,
     actuation: np.ndarray,
-    dt: float = 1e-3,
+    dt: float = PLANT_STEP_S,
     mu: float = 1.0,
     patches: np.ndarray | None = None,
     out_every: int = 1,

@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from conftest import BMW
-from esp_cli import runner
+from esp_cli import suites
 from esp_cli.bundled import bundled_dir
 from esp_cli.calibrate import calibrate, sweep, sweep_all
 from esp_cli.characteristics import single_track
@@ -81,8 +81,8 @@ def test_file_round_trip_and_metadata(bmw_table, bmw):
 def test_constant_steer_run_reproduces_the_table(bmw_table):
     """esp run of a held 30 deg at 80 km/h (between grid speeds) against the bilinear lookup: 2 %."""
     _, table, _ = bmw_table
-    spec = runner.RunSpec(BMW, runner.load_maneuver(bundled_dir("maneuvers") / "constant_steer_80kmh.yaml"), None)
-    (result,) = runner.execute(spec, None)
+    spec = suites.RunSpec(BMW, suites.load_maneuver(bundled_dir("maneuvers") / "constant_steer_80kmh.yaml"), None)
+    (result,) = suites.execute(spec, None)
     v, swa = 80 / 3.6, math.radians(30.0)
     for metric, values in (("steady_yaw_rate_degps", table.yaw_rate), ("steady_ay_mps2", table.lateral_acceleration)):
         expected = lookup(table.speeds, table.swas, values, v, swa)
@@ -217,11 +217,11 @@ def test_a_recalibrated_table_makes_redesigned_runs_new(tmp_path):
     shutil.copy(BMW, tmp_path / "bmw.yaml")
     shutil.copytree(BMW.parent / "tyres", tmp_path / "tyres")
     shutil.copy(BMW.parent / "bmw_530i_e60.table.parquet", tmp_path / "bmw.table.parquet")
-    maneuver = runner.load_maneuver(bundled_dir("maneuvers") / "step_steer_iso7401.yaml")
-    spec = runner.RunSpec(tmp_path / "bmw.yaml", maneuver, None, "redesigned")
-    before = runner.run_id(spec, {})
+    maneuver = suites.load_maneuver(bundled_dir("maneuvers") / "step_steer_iso7401.yaml")
+    spec = suites.RunSpec(tmp_path / "bmw.yaml", maneuver, None, "redesigned")
+    before = suites.spec_run_id(spec, {})
     table, info = read_table(tmp_path / "bmw.table.parquet")
     write_table(tmp_path / "bmw.table.parquet", table._replace(yaw_rate=table.yaw_rate * 1.01), info)
-    assert runner.run_id(spec, {}) != before
-    none = runner.RunSpec(tmp_path / "bmw.yaml", maneuver, None, "none")
-    assert runner.run_id(none, {}) == runner.run_id(none, {})
+    assert suites.spec_run_id(spec, {}) != before
+    none = suites.RunSpec(tmp_path / "bmw.yaml", maneuver, None, "none")
+    assert suites.spec_run_id(none, {}) == suites.spec_run_id(none, {})

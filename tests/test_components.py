@@ -19,7 +19,7 @@ from esp_cli.vehicle.powertrain import (
     select_gear,
 )
 from esp_cli.vehicle.road import friction_at
-from esp_cli.vehicle.steering import toe_angles
+from esp_cli.vehicle.steering import toe_tangents
 from esp_cli.vehicle.trig import atan, cos_sin, sin, sin_n_atan
 
 
@@ -27,16 +27,17 @@ from esp_cli.vehicle.trig import atan, cos_sin, sin, sin_n_atan
 def test_full_ackermann_geometry(swa_deg):
     """k_A = 1: cot(delta_outer) - cot(delta_inner) = T / l (left turn: the left wheel is inner)."""
     l, track = 2.888, 1.558
-    left, right = toe_angles(math.radians(swa_deg), 16.0, 1.0, l, track)
-    assert left > right > 0
-    assert 1 / math.tan(right) - 1 / math.tan(left) == pytest.approx(track / l, rel=1e-12)
+    tan_left, tan_right = toe_tangents(math.radians(swa_deg), 16.0, 1.0, l, track)
+    assert tan_left > tan_right > 0
+    assert 1 / tan_right - 1 / tan_left == pytest.approx(track / l, rel=1e-12)
 
 
 def test_parallel_steer_and_mirror():
-    left, right = toe_angles(math.radians(90), 16.0, 0.0, 2.888, 1.558)
-    assert left == right == pytest.approx(math.radians(90) / 16.0)
-    l1, r1 = toe_angles(math.radians(120), 16.0, 0.5, 2.888, 1.558)
-    l2, r2 = toe_angles(math.radians(-120), 16.0, 0.5, 2.888, 1.558)
+    left, right = toe_tangents(math.radians(90), 16.0, 0.0, 2.888, 1.558)
+    assert left == right
+    assert math.atan(left) == pytest.approx(math.radians(90) / 16.0, rel=1e-14)
+    l1, r1 = toe_tangents(math.radians(120), 16.0, 0.5, 2.888, 1.558)
+    l2, r2 = toe_tangents(math.radians(-120), 16.0, 0.5, 2.888, 1.558)
     assert (l2, r2) == (-r1, -l1)
 
 

@@ -5,8 +5,9 @@ from __future__ import annotations
 import pytest
 
 from conftest import BMW
-from esp_cli import runner, store
+from esp_cli import store, suites
 from esp_cli.bundled import bundled_dir
+from esp_cli.constants import VARIANTS
 
 MANEUVERS = bundled_dir("maneuvers")
 
@@ -15,9 +16,9 @@ MANEUVERS = bundled_dir("maneuvers")
 def dlc(tmp_path_factory):
     """ISO 3888-1 at 100 km/h with the 270 deg/s driver under every variant, into a store."""
     folder = tmp_path_factory.mktemp("store")
-    maneuver = runner.load_maneuver(MANEUVERS / "iso3888_1_100kmh.yaml")
-    for variant in runner.VARIANTS:
-        runner.execute(runner.RunSpec(BMW, maneuver, None, variant), folder)
+    maneuver = suites.load_maneuver(MANEUVERS / "iso3888_1_100kmh.yaml")
+    for variant in VARIANTS:
+        suites.execute(suites.RunSpec(BMW, maneuver, None, variant), folder)
     return store.read_runs(folder).set_index("variant")
 
 
@@ -52,13 +53,13 @@ def test_improved_stabilises_earlier_with_less_steering_and_pressure(dlc):
 @pytest.mark.parametrize("vehicle", ["bmw_530i_e60", "ford_escort", "vw_vanagon"])
 def test_redesigned_passes_both_sine_with_dwell_series(tmp_path, vehicle):
     """FMVSS 126 on the vehicle file's own ESP parameters, no per-maneuver tuning."""
-    spec = runner.RunSpec(
+    spec = suites.RunSpec(
         bundled_dir("vehicles") / f"{vehicle}.yaml",
-        runner.load_maneuver(MANEUVERS / "swd_fmvss126.yaml"),
+        suites.load_maneuver(MANEUVERS / "swd_fmvss126.yaml"),
         None,
         "redesigned",
     )
-    results = runner.execute(spec, tmp_path)
+    results = suites.execute(spec, tmp_path)
     swd = [r.row for r in results if r.row["maneuver_type"] == "sine_with_dwell"]
     assert len({row["series"] for row in swd}) == 2  # both directions
     assert all(row["swd_pass"] for row in swd)

@@ -6,7 +6,7 @@ syntax error). Any other exception escaping the command fails the test, with its
 
 The properties call the ``check`` command function itself in-process (the code ``esp check`` runs,
 1-30 ms a file; ``typer.Exit`` carries the exit code) and, for files that pass, what ``esp run`` does
-before it simulates (``runner.plan``). Parametrized end-to-end cases go through typer's ``CliRunner``
+before it simulates (``suites.plan``). Parametrized end-to-end cases go through typer's ``CliRunner``
 (``esp check`` and ``esp run``) and one test through a real ``python -m esp_cli check`` process.
 
 Inputs: the bundled vehicle, maneuver and suite files (plus a ``straight_braking`` maneuver, the one
@@ -53,11 +53,12 @@ from hypothesis import strategies as st
 from pydantic import BaseModel
 from typer.testing import CliRunner
 
-from esp_cli import runner
+from esp_cli import suites
 from esp_cli.bundled import bundled_dir
 from esp_cli.cli import app, check
 from esp_cli.config import units
-from esp_cli.config.maneuver import Maneuver, ManeuverType, Suite
+from esp_cli.config.maneuver import Maneuver, ManeuverType
+from esp_cli.config.suite import Suite
 from esp_cli.config.vehicle import Vehicle
 from esp_cli.errors import InputError
 from esp_cli.vehicle.tyre import SCALING_NAMES
@@ -119,7 +120,7 @@ def _short_sources(node):
 def _kind(data: dict) -> str:
     if "type" in data:
         return "maneuver"
-    if runner.is_suite(data):
+    if suites.is_suite(data):
         return "suite"
     return "vehicle"
 
@@ -252,7 +253,7 @@ def assert_plan_is_clean(path: Path) -> None:
     """What ``esp run PATH`` does before it simulates: InputError and OSError are reported by it
     with exit code 2 (cli.run catches both); anything else is a traceback."""
     try:
-        runner.plan(path)
+        suites.plan(path)
     except InputError as exc:
         assert exc.path and exc.reason, exc
     except OSError as exc:  # esp run prints "error: FILE: REASON" for these
@@ -289,7 +290,7 @@ def assert_clean(path: Path, kind: str | None = None, loc: tuple | None = None) 
             assert_plan_is_clean(path)
         elif kind == "vehicle":  # a lane change on it: the course from its width, the driver's gain
             try:
-                runner.plan(MANEUVERS / "iso3888_1_100kmh.yaml", vehicle=str(path))
+                suites.plan(MANEUVERS / "iso3888_1_100kmh.yaml", vehicle=str(path))
             except InputError as exc:
                 assert exc.path and exc.reason, exc
         return

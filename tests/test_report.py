@@ -12,9 +12,9 @@ import pytest
 import yaml
 
 from conftest import BMW
-from esp_cli import runner, store
+from esp_cli import store, suites
 from esp_cli.bundled import bundled_dir
-from esp_cli.report.build import build_report
+from esp_cli.reporting.build import build_report
 
 MANEUVERS = bundled_dir("maneuvers")
 HOSTILE = "<script>alert(1)</script>"
@@ -23,15 +23,15 @@ HOSTILE = "<script>alert(1)</script>"
 @pytest.fixture(scope="module")
 def small_store(tmp_path_factory):
     folder = tmp_path_factory.mktemp("store")
-    dlc = runner.load_maneuver(MANEUVERS / "iso3888_1_100kmh.yaml")
+    dlc = suites.load_maneuver(MANEUVERS / "iso3888_1_100kmh.yaml")
     for variant in ("none", "redesigned"):
-        runner.execute(runner.RunSpec(BMW, dlc, None, variant), folder)
-    swd = runner.load_maneuver(MANEUVERS / "swd_fmvss126.yaml").model_copy(
+        suites.execute(suites.RunSpec(BMW, dlc, None, variant), folder)
+    swd = suites.load_maneuver(MANEUVERS / "swd_fmvss126.yaml").model_copy(
         update={"direction": "left", "amplitudes": [("A", 1.5), ("A", 6.5)]}
     )
-    runner.execute(runner.RunSpec(BMW, swd, None, "direct"), folder)
-    hostile = runner.load_maneuver(MANEUVERS / "step_steer_iso7401.yaml").model_copy(update={"name": HOSTILE})
-    runner.execute(runner.RunSpec(BMW, hostile, None, "none"), folder)
+    suites.execute(suites.RunSpec(BMW, swd, None, "direct"), folder)
+    hostile = suites.load_maneuver(MANEUVERS / "step_steer_iso7401.yaml").model_copy(update={"name": HOSTILE})
+    suites.execute(suites.RunSpec(BMW, hostile, None, "none"), folder)
     return folder
 
 

@@ -21,8 +21,8 @@ from PIL import Image
 from esp_cli import store
 from esp_cli.errors import InputError
 from esp_cli.kpi import VARIANT_ORDER
-from esp_cli.report import compare
-from esp_cli.report.build import build_report
+from esp_cli.reporting import compare
+from esp_cli.reporting.build import build_report
 
 T0 = datetime(2026, 1, 1, tzinfo=UTC)
 LONG = "ISO 3888-1 double lane change with a rather long name that runs past sixty characters, variant "
@@ -209,7 +209,7 @@ def test_time_series_figure_shows_one_direction_for_every_variant(tmp_path):
             rows.append(row)
     folder = write(tmp_path / "s", rows, shuffle_seed=6)
     (group,) = compare.groups(store.read_runs(folder))
-    from esp_cli.report.build import _representative
+    from esp_cli.reporting.build import _representative
 
     shown, note = _representative(group)
     assert list(shown["variant"]) == ["none", "redesigned"]
@@ -283,9 +283,12 @@ def test_a_bracket_in_a_users_name_is_not_taken_for_a_grid_tag(tmp_path):
         config = json.loads(row["config_json"])
         config.pop("maneuver_name", None)
         row["config_json"] = json.dumps(config)
-    folder = write(tmp_path / "s", rows)
+    # a new store names the group itself: the untagged name the plan stored wins over the name
+    stored = lane_row("d", "none", maneuver="Wet lane change [preview 0.4 s] [mu 0.5]")
+    stored["config_json"] = json.dumps(json.loads(stored["config_json"]) | {"maneuver_name": "Wet course"})
+    folder = write(tmp_path / "s", [*rows, stored])
     names = sorted(g.maneuver for g in compare.groups(store.read_runs(folder)))
-    assert names == ["Lane change", "Lane change [wet]"]
+    assert names == ["Lane change", "Lane change [wet]", "Wet course"]
 
 
 def test_no_best_variant_when_nothing_tells_them_apart(tmp_path):
@@ -302,14 +305,14 @@ def test_a_stored_run_takes_the_order_of_the_suite_that_met_it_last(tmp_path):
     """Runs are skipped by content; the suite position the report orders by is refreshed on the
     stored row (and only the row: the timeseries and the metrics stay as they were)."""
     from conftest import BMW
-    from esp_cli import runner
+    from esp_cli import suites
     from esp_cli.bundled import bundled_dir
 
-    m = runner.load_maneuver(bundled_dir("maneuvers") / "step_steer_iso7401.yaml")
-    first = runner.execute(runner.RunSpec(BMW, m, None, "none", "suite a", position=3, base_name=m.name), tmp_path)
+    m = suites.load_maneuver(bundled_dir("maneuvers") / "step_steer_iso7401.yaml")
+    first = suites.execute(suites.RunSpec(BMW, m, None, "none", "suite a", position=3, base_name=m.name), tmp_path)
     ts_file = tmp_path / "timeseries" / f"{first[0].row['run_id']}.parquet"
     before = ts_file.stat().st_mtime_ns
-    again = runner.execute(runner.RunSpec(BMW, m, None, "none", "suite b", position=1, base_name=m.name), tmp_path)
+    again = suites.execute(suites.RunSpec(BMW, m, None, "none", "suite b", position=1, base_name=m.name), tmp_path)
     assert again[0].skipped
     (row,) = store.read_runs(tmp_path).to_dict("records")
     assert json.loads(row["config_json"])["suite_position"] == 1

@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 from esp_cli import store
-from esp_cli.report.explore import PANELS, _decimals, _numbers, write_explorer
+from esp_cli.reporting.explore import PANELS, _decimals, _numbers, write_explorer
 
 STORE_HZ, PAGE_HZ, DURATION = 100.0, 50.0, 16.0
 HOSTILE = '</script><script>alert(1)</script> "quoted" $x$ — ü'

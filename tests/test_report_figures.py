@@ -14,8 +14,8 @@ from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 
 from esp_cli.maneuvers import courses
-from esp_cli.report import figures
-from esp_cli.report.figures import (
+from esp_cli.reporting import figures
+from esp_cli.reporting.figures import (
     CONE_OFFSET,
     VARIANT_ORDER,
     build_run_figure,

@@ -15,25 +15,25 @@ import pytest
 import yaml
 
 from conftest import BMW
-from esp_cli import runner, store
+from esp_cli import store, suites
 from esp_cli.bundled import bundled_dir
 from esp_cli.maneuvers.signals import swd_amplitudes
 
 MANEUVERS = bundled_dir("maneuvers")
 
 
-def spec_for(name: str, **updates) -> runner.RunSpec:
+def spec_for(name: str, **updates) -> suites.RunSpec:
     path = MANEUVERS / name
-    maneuver = runner.load_maneuver(path)
+    maneuver = suites.load_maneuver(path)
     if updates:
         maneuver = maneuver.model_copy(update=updates)
-    return runner.RunSpec(BMW, maneuver, path)
+    return suites.RunSpec(BMW, maneuver, path)
 
 
-def with_preview(spec: runner.RunSpec, preview: float) -> runner.RunSpec:
+def with_preview(spec: suites.RunSpec, preview: float) -> suites.RunSpec:
     m = spec.maneuver
     pf = m.driver.path_follower.model_copy(update={"preview": preview})
-    return runner.RunSpec(
+    return suites.RunSpec(
         spec.vehicle_file,
         m.model_copy(update={"driver": m.driver.model_copy(update={"path_follower": pf})}),
         spec.maneuver_file,
@@ -41,7 +41,7 @@ def with_preview(spec: runner.RunSpec, preview: float) -> runner.RunSpec:
 
 
 def test_bundled_iso3888_1_pins_the_reports_driver():
-    m = runner.load_maneuver(MANEUVERS / "iso3888_1_100kmh.yaml")
+    m = suites.load_maneuver(MANEUVERS / "iso3888_1_100kmh.yaml")
     assert m.speed == pytest.approx(100 / 3.6)
     assert 0.3 <= m.driver.path_follower.preview <= 0.4
     assert math.degrees(m.driver.path_follower.steer_rate_limit) == pytest.approx(270.0)
@@ -49,7 +49,7 @@ def test_bundled_iso3888_1_pins_the_reports_driver():
 
 def test_report_test_1_the_bmw_without_esp_becomes_unstable(tmp_path):
     """ISO 3888-1 at 100 km/h, 270 deg/s driver, no ESP: side slip beyond 5 deg, course failed."""
-    (result,) = runner.execute(spec_for("iso3888_1_100kmh.yaml"), tmp_path)
+    (result,) = suites.execute(spec_for("iso3888_1_100kmh.yaml"), tmp_path)
     row = result.row
     assert row["max_abs_beta_deg"] > 5.0
     assert row["status"] == "spun"
@@ -58,18 +58,18 @@ def test_report_test_1_the_bmw_without_esp_becomes_unstable(tmp_path):
 
 def test_a_longer_preview_keeps_the_car_stable(tmp_path):
     """DESIGN.md §8: with 0.5 s or more of preview the no-ESP car stays stable."""
-    (result,) = runner.execute(with_preview(spec_for("iso3888_1_100kmh.yaml"), 0.6), None)
+    (result,) = suites.execute(with_preview(spec_for("iso3888_1_100kmh.yaml"), 0.6), None)
     assert result.row["status"] == "ok"
     assert result.row["max_abs_beta_deg"] < 5.0
 
 
 def test_runs_are_stored_skipped_and_forced(tmp_path):
     spec = spec_for("iso3888_2_80kmh.yaml")
-    (first,) = runner.execute(spec, tmp_path)
+    (first,) = suites.execute(spec, tmp_path)
     assert store.has_run(tmp_path, first.row["run_id"])
-    (again,) = runner.execute(spec, tmp_path)
+    (again,) = suites.execute(spec, tmp_path)
     assert again.skipped and again.row["run_id"] == first.row["run_id"]
-    (forced,) = runner.execute(spec, tmp_path, force=True)
+    (forced,) = suites.execute(spec, tmp_path, force=True)
     assert not forced.skipped
     runs = pd.read_parquet(tmp_path / "runs")
     assert len(runs) == 1  # the forced run replaced its row
@@ -84,13 +84,13 @@ def test_runs_are_stored_skipped_and_forced(tmp_path):
 
 def test_run_id_is_a_content_hash():
     base = spec_for("iso3888_1_100kmh.yaml")
-    assert runner.run_id(base, {}) == runner.run_id(spec_for("iso3888_1_100kmh.yaml"), {})
-    assert runner.run_id(base, {}) != runner.run_id(with_preview(base, 0.5), {})
-    assert runner.run_id(base, {}) != runner.run_id(base, {"amplitude": 1.0})
+    assert suites.spec_run_id(base, {}) == suites.spec_run_id(spec_for("iso3888_1_100kmh.yaml"), {})
+    assert suites.spec_run_id(base, {}) != suites.spec_run_id(with_preview(base, 0.5), {})
+    assert suites.spec_run_id(base, {}) != suites.spec_run_id(base, {"amplitude": 1.0})
 
 
 def test_sine_with_dwell_series_rows(tmp_path):
-    results = runner.execute(spec_for("swd_fmvss126.yaml", direction="left"), tmp_path)
+    results = suites.execute(spec_for("swd_fmvss126.yaml", direction="left"), tmp_path)
     sis = [r.row for r in results if r.row["maneuver_type"] == "sis"]
     swd = [r.row for r in results if r.row["maneuver_type"] == "sine_with_dwell"]
     assert len(sis) == 2  # the SIS search runs both directions
@@ -232,7 +232,7 @@ def test_preview_grid_keeps_open_loop_maneuvers_once(tmp_path):
         "name": "mixed", "maneuvers": [str(MANEUVERS / "iso3888_1_100kmh.yaml"), str(MANEUVERS / "j_turn_80kmh.yaml")],
         "vehicles": ["bmw_530i_e60"], "preview": ["0.3 s", "0.4 s"],
     }))  # fmt: skip
-    specs = runner.plan(suite)
+    specs = suites.plan(suite)
     assert sorted(s.maneuver.type for s in specs) == ["iso3888_1", "iso3888_1", "j_turn"]
 
 
@@ -262,10 +262,10 @@ def test_runs_without_esp_do_not_depend_on_the_esp_section(tmp_path):
     changed = tmp_path / "bmw_changed_esp.yaml"
     changed.write_text(yaml.safe_dump(data))
     shutil.copytree(BMW.parent / "tyres", tmp_path / "tyres")
-    m = runner.load_maneuver(MANEUVERS / "step_steer_iso7401.yaml")
-    same = [runner.run_id(runner.RunSpec(f, m, None, "none"), {}) for f in (other, changed)]
+    m = suites.load_maneuver(MANEUVERS / "step_steer_iso7401.yaml")
+    same = [suites.spec_run_id(suites.RunSpec(f, m, None, "none"), {}) for f in (other, changed)]
     assert same[0] == same[1]
-    differ = [runner.run_id(runner.RunSpec(f, m, None, "improved"), {}) for f in (other, changed)]
+    differ = [suites.spec_run_id(suites.RunSpec(f, m, None, "improved"), {}) for f in (other, changed)]
     assert differ[0] != differ[1]
 
 

@@ -18,12 +18,17 @@ import pytest
 import yaml
 
 from conftest import BMW
-from esp_cli import runner, store
+from esp_cli import store, suites
 from esp_cli.bundled import bundled_dir
 from esp_cli.characteristics import single_track
-from esp_cli.config.sampling import Distribution, MonteCarlo, draw
+from esp_cli.config.suite import Distribution, MonteCarlo
 from esp_cli.errors import InputError
-from esp_cli.parallel import Progress
+from esp_cli.maneuvers.types.sis import NO_A
+from esp_cli.suites import vehicles
+from esp_cli.suites.backends import Progress
+from esp_cli.suites.execute import to_timeseries
+from esp_cli.suites.sampling import draw
+from esp_cli.vehicle import signals as s
 from esp_cli.vehicle.model import load_vehicle
 
 MANEUVERS = bundled_dir("maneuvers")
@@ -56,7 +61,7 @@ MASS_AND_MU = {
 
 def test_monte_carlo_plan_is_seeded_and_shared_by_the_variants(tmp_path):
     suite = write_suite(tmp_path, maneuvers=["iso3888_1_100kmh"], variants=["none", "direct"], monte_carlo=MASS_AND_MU)
-    first, again = runner.plan(suite), runner.plan(suite)
+    first, again = suites.plan(suite), suites.plan(suite)
     assert len(first) == 5 * 2
     key = [(s.sample, s.variant, s.vehicle_overrides, s.maneuver.road.mu) for s in first]
     assert key == [(s.sample, s.variant, s.vehicle_overrides, s.maneuver.road.mu) for s in again]
@@ -69,7 +74,7 @@ def test_monte_carlo_plan_is_seeded_and_shared_by_the_variants(tmp_path):
         assert 0.4 <= same[0].maneuver.road.mu <= 1.0
     other = write_suite(tmp_path, maneuvers=["iso3888_1_100kmh"], variants=["none"],
                         monte_carlo={**MASS_AND_MU, "seed": 12})  # fmt: skip
-    assert {s.vehicle_overrides for s in runner.plan(other)}.isdisjoint({s.vehicle_overrides for s in first})
+    assert {s.vehicle_overrides for s in suites.plan(other)}.isdisjoint({s.vehicle_overrides for s in first})
 
 
 def test_draws_follow_their_distributions():
@@ -115,11 +120,12 @@ def test_sampled_mass_is_the_simulated_car_and_the_esp_keeps_the_nominal(tmp_pat
     runs = store.read_runs(tmp_path / "store").sort_values("sample")
     assert runs["sample"].tolist() == [0, 1, 2]
     simulated, linear, masses = [], [], []
-    for spec in runner.plan(suite):
-        vehicle, plant = runner.spec_vehicle(spec)
+    for spec in suites.plan(suite):
+        vehicle, plant = vehicles.vehicle_for(spec.vehicle_file, spec.vehicle_overrides)
         (_, mass), = spec.vehicle_overrides  # fmt: skip
         assert vehicle.masses.mass == mass and plant.p.mass == pytest.approx(mass)
-        assert runner.controller_vehicle(spec)[0].masses.mass == load_vehicle(BMW)[0].masses.mass
+        nominal = vehicles.controller_vehicle(spec.vehicle_file, spec.vehicle_overrides)[0]
+        assert nominal.masses.mass == load_vehicle(BMW)[0].masses.mass
         row = runs[runs["sample"] == spec.sample].iloc[0]
         assert json.loads(row["config_json"])["monte_carlo"]["vehicle"]["masses.mass"] == mass
         st = single_track(vehicle, plant)
@@ -196,11 +202,11 @@ def test_dask_local_cluster_gives_the_same_store(tmp_path):
     distributed = pytest.importorskip("distributed")
     suite = write_suite(tmp_path, maneuvers=["iso3888_1_100kmh", "step_steer_iso7401"],
                         variants=["none", "redesigned"], monte_carlo={**MASS_AND_MU, "samples": 2})  # fmt: skip
-    local = runner.run_target(suite, None, None, tmp_path / "local", False, jobs=1)
+    local = suites.run_target(suite, None, None, tmp_path / "local", False, jobs=1)
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster:  # fmt: skip
-        remote = runner.run_target(suite, None, None, tmp_path / "dask", False, scheduler=cluster.scheduler_address)
+        remote = suites.run_target(suite, None, None, tmp_path / "dask", False, scheduler=cluster.scheduler_address)
     assert local[0].split(" runs")[0] == remote[0].split(" runs")[0]
     a = store.read_runs(tmp_path / "local").set_index("run_id").sort_index()
     b = store.read_runs(tmp_path / "dask").set_index("run_id").sort_index()
@@ -270,7 +276,7 @@ def test_hostile_road_runs_are_stored_and_the_suite_goes_on(tmp_path):
     by_type = {kind: group for kind, group in runs.groupby("maneuver_type")}
     assert set(by_type) == {"iso3888_1", "sis", "constant_steer"}
     assert by_type["iso3888_1"]["status"].iloc[0] in ("spun", "diverged")
-    assert (by_type["sis"]["series_verdict"] == runner.NO_A).all() and len(by_type["sis"]) == 2
+    assert (by_type["sis"]["series_verdict"] == NO_A).all() and len(by_type["sis"]) == 2
     assert by_type["sis"]["max_abs_ay_mps2"].max() < 0.3 * 9.81  # why there is no A: mu g = 0.49 m/s^2
     assert runs["status"].notna().all()
     again = cli("run", suite, "--store", tmp_path / "store")
@@ -296,7 +302,7 @@ def test_durable_writes_fsync_file_and_folder(tmp_path, monkeypatch):
     real = os.fsync
     monkeypatch.setattr(os, "fsync", lambda fd: (calls.append(fd), real(fd)))
     row = {"run_id": "r1", "maneuver": "m", "vehicle": "v", "variant": "none", "status": "ok"}
-    ts = runner.to_timeseries(np.zeros((3, len(runner.s.SENSOR_NAMES))), "r1")
+    ts = to_timeseries(np.zeros((3, len(s.SENSOR_NAMES))), "r1")
     monkeypatch.delenv("ESP_STORE_SYNC", raising=False)
     store.write_run(tmp_path / "fast", row, ts)
     assert calls == []

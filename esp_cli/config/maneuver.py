@@ -36,12 +36,12 @@ from __future__ import annotations
 
 import math
 import re
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args
 
 from pydantic import BeforeValidator, Field, model_validator
 
+from ..constants import G
 from .base import Q, QList, Strict, Text
-from .sampling import MonteCarlo
 from .units import parse_quantity
 
 ManeuverType = Literal[
@@ -58,6 +58,24 @@ ManeuverType = Literal[
     "straight_braking",
     "split_mu_braking",
 ]
+# The built-in types; a maneuver-type module may add names (esp_cli.maneuvers.registry.register),
+# which this schema then accepts: the names are data here, the types' code lives above config.
+_TYPE_NAMES: set[str] = set(get_args(ManeuverType))
+
+
+def register_type_name(name: str) -> None:
+    """Accept ``name`` as a maneuver ``type`` (called by the maneuver-type registry)."""
+    _TYPE_NAMES.add(name)
+
+
+def _known_type(value: Any) -> str:
+    if not isinstance(value, str):
+        raise ValueError("must be the name of a maneuver type")
+    if value not in _TYPE_NAMES:
+        raise ValueError(f"unknown maneuver type {value[:60]!r}; known: {', '.join(sorted(_TYPE_NAMES))}")
+    return value
+
+
 LANE_CHANGES = ("iso3888_1", "iso3888_2", "iso3888_1_low_mu")
 OPEN_LOOP_TYPES = ("sis", "sine_with_dwell", "fishhook", "j_turn", "step_steer", "steady_circle", "constant_steer")
 Direction = Literal["left", "right", "both"]
@@ -161,7 +179,7 @@ class Course(Strict):
 class SisKeys(Strict):
     speed: Q("m/s", gt=0) = 80 / 3.6
     rate: Q("rad/s", gt=0) = math.radians(13.5)
-    ay_stop: Q("m/s^2", gt=0) = 0.55 * 9.81
+    ay_stop: Q("m/s^2", gt=0) = 0.55 * G
     direction: Direction = "both"
 
 
@@ -174,7 +192,7 @@ class Maneuver(Strict):
     """A maneuver file."""
 
     name: Text
-    type: ManeuverType
+    type: Annotated[str, BeforeValidator(_known_type)]
     description: Text = ""
     speed: Q("m/s", gt=0, le=70)
     duration: Q("s", gt=0, le=600) | None = None  # default: long enough for the type
@@ -192,7 +210,7 @@ class Maneuver(Strict):
     countersteer_hold: Q("s", ge=0) = 3.0
     ramp_time: Q("s", gt=0, le=0.15) = 0.15  # ISO 7401: at most 0.15 s
     target_ay: Q("m/s^2", gt=0) = 4.0
-    ay_stop: Q("m/s^2", gt=0) = 0.55 * 9.81
+    ay_stop: Q("m/s^2", gt=0) = 0.55 * G
     ay_step: Q("m/s^2", gt=0) = 0.5
     ay_max: Q("m/s^2", gt=0) = 6.0
     hold: Q("s", gt=0) = 4.0
@@ -212,28 +230,4 @@ class Maneuver(Strict):
             raise ValueError(f"a {self.type} maneuver steers open loop: give 'driver: {{open_loop: {{}}}}'")
         if self.type == "split_mu_braking" and self.mu_high <= self.road.mu:
             raise ValueError("mu_high must exceed road.mu on split mu")
-        return self
-
-
-class Suite(Strict):
-    """A suite file: the product of maneuvers, vehicles, variants and optional grids."""
-
-    name: Text
-    description: Text = ""
-    maneuvers: list[Text] = Field(min_length=1)
-    vehicles: list[Text] = Field(min_length=1)
-    variants: list[Text] = Field(default_factory=lambda: ["none"], min_length=1)
-    mu: QList("1") | None = None
-    speed: QList("m/s") | None = None
-    preview: QList("s") | None = None
-    m_lim: QList("N m") | None = None  # ESP torque weight, overrides the vehicles' esp.m_lim
-    m_th: QList("N m") | None = None  # ESP activation threshold, overrides esp.m_th
-    monte_carlo: MonteCarlo | None = None  # parameter distributions (config/sampling.py)
-
-    @model_validator(mode="after")
-    def _grid(self) -> Suite:
-        for name in ("mu", "speed", "preview", "m_lim", "m_th"):
-            values = getattr(self, name)
-            if values is not None and any(v <= 0 for v in values):
-                raise ValueError(f"{name}: every grid value must be positive")
         return self

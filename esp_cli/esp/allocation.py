@@ -36,6 +36,7 @@ import math
 
 import numpy as np
 
+from .. import fastmath
 from ..jit import hot
 
 ROOT_RTOL = 1e-9
@@ -50,16 +51,6 @@ FORCE_RTOL = 1e-12
 
 BISECTION_MAX = 200
 """Halvings at most; the bisection stops earlier, when the midpoint equals an end (≈ 55)."""
-
-
-@hot
-def _sign(v: float) -> float:
-    """sign(v) in {−1, 0, +1} (0 for v = 0)."""
-    if v > 0.0:
-        return 1.0
-    if v < 0.0:
-        return -1.0
-    return 0.0
 
 
 @hot
@@ -173,7 +164,7 @@ def yaw_moment(f_b: float, h: float, g: float, f_max: float, f_y: float, refined
     −sign(F_y) ΔF_y, whose moment is g times that. With F_y = 0, b = 0 (no secondary effect).
     F_B is expected in [0, F_max]; the loss clips it there, the primary term uses it as given.
     """
-    b = -_sign(f_y) * g
+    b = -fastmath.sign(f_y) * g
     return _moment(f_b, h, b, f_max, _fy_eff(f_max, f_y, refined))
 
 
@@ -314,10 +305,10 @@ def required_force(
     cap = min(f_cap, f_max)
     if not cap > 0.0:
         return math.inf
-    s = _sign(m)
+    s = fastmath.sign(m)
     t = abs(m)
     hs = s * h
-    bs = -s * _sign(f_y) * g
+    bs = -s * fastmath.sign(f_y) * g
     if refined:
         return _root_refined(t, hs, bs, f_max, _fy_eff(f_max, f_y, True), cap)
     return _root_at_limit(t, hs, bs, f_max, cap)
@@ -354,8 +345,8 @@ def reachable_moment(
     0 when braking only makes the opposite sign. Used for the "closest wheel" rule of §4.6.
     """
     cap = min(f_cap, f_max)
-    b = -_sign(f_y) * g
-    return _best_force(h, b, f_max, _fy_eff(f_max, f_y, refined), cap, _sign(sign))[1]
+    b = -fastmath.sign(f_y) * g
+    return _best_force(h, b, f_max, _fy_eff(f_max, f_y, refined), cap, fastmath.sign(sign))[1]
 
 
 @hot
@@ -379,8 +370,8 @@ def force_cap(h: float, g: float, f_max: float, f_y: float, m: float, refined: b
     """
     if f_max <= 0.0:
         return 0.0
-    b = -_sign(f_y) * g
-    if m == 0.0 or b == 0.0 or _sign(b) == _sign(m):
+    b = -fastmath.sign(f_y) * g
+    if m == 0.0 or b == 0.0 or fastmath.sign(b) == fastmath.sign(m):
         return f_max
     f_star = _peak_force(h, b, f_max)
     if refined:
@@ -431,7 +422,7 @@ def allocate(
     remaining = m
     used = 0
     for _ in range(4):
-        s = _sign(remaining)
+        s = fastmath.sign(remaining)
         if s == 0.0:
             break
         best_need = math.inf
@@ -457,7 +448,7 @@ def allocate(
                 continue
             h, g = lever_arms(x[i], y[i], delta[i])
             cap = force_cap(h, g, f_max[i], f_y[i], remaining, refined)
-            b = -_sign(f_y[i]) * g
+            b = -fastmath.sign(f_y[i]) * g
             f, mm = _best_force(h, b, f_max[i], _fy_eff(f_max[i], f_y[i], refined), min(cap, f_max[i]), s)
             if s * mm > best_reach:
                 best_reach = s * mm

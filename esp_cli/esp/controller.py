@@ -1,35 +1,58 @@
 """The stand-alone ESP unit: sensor record in, actuation out, at its own sample time.
 
-Every sample (``sample_time``, default 5 ms) the controller
+:func:`controller_step` is one sample (``sample_time``, default 5 ms), a chain of named stages,
+each compiled inline into it (``@hot(inline=True)``: no call, no copy of the parameter tuple) and
+each returning a named tuple, so every stage can also be called and checked on its own:
 
-1. estimates the friction mu_hat = sum F_max,i / sum F_z,i and forms the desired values
-   (single-track reference, or the calibrated table for ``redesigned``; both clamped to
-   r_max = k_r mu_hat g / v and beta_max = atan(0.02 mu_hat g), :mod:`.reference`);
-2. computes the LQR control torque M = -K e, e = [beta - beta_des, r - r_des], with K
+1. :func:`reference_stage` — the friction estimate mu_hat = sum F_max,i / sum F_z,i and the
+   desired values (single-track reference, or the calibrated table for ``redesigned``; both
+   clamped to r_max = k_r mu_hat g / v and beta_max = atan(0.02 mu_hat g), :mod:`.reference`);
+2. :func:`torque_stage` — the LQR control torque M = -K e, e = [beta - beta_des, r - r_des], with K
    re-solved from the closed-form CARE at the current speed (:mod:`.lqr`),
-   Q = diag(1/beta_lim^2, 1/r_lim^2), R = 1/M_lim^2, and saturates it to
+   Q = diag(1/beta_max^2, 1/r_max^2), R = 1/M_lim^2, saturated to
    |M| <= M_sat = max over the two sides of sum mu_hat F_z,i T/2 (or a given M_sat);
-3. decides activation, the same rule for every variant: on while v > v_min and
+3. :func:`activation_stage` — the same rule for every variant: on while v > v_min and
    |M| > M_th, off when |M| < M_th / 2 (hysteresis) or v <= v_min;
-4. acts as its variant does (DESIGN.md §4.3-4.5):
+4. the variant's action (DESIGN.md §4.3-4.5):
 
    ``none``        nothing;
    ``direct``      M as an external yaw moment on the chassis;
-   ``duisburg``    curve c = sign(delta_SW), oversteer when sign(r - r_des) = c; oversteer
-                   brakes the outer front wheel, understeer the inner rear; the selected
-                   wheel's pressure rises at p_up to p_max while active, every other
-                   wheel's (and all once inactive) falls at p_down;
+   ``duisburg``    :func:`curve_rules_stage`: curve c = sign(delta_SW), oversteer when
+                   sign(r - r_des) = c; oversteer brakes the outer front wheel, understeer the
+                   inner rear; :func:`pressure_stepping_stage`: the selected wheel's pressure
+                   rises at p_up to p_max while active, every other wheel's (and all once
+                   inactive) falls at p_down;
    ``improved``    as duisburg, but c = sign(a_y) and oversteer when sign(M) = -c;
-   ``redesigned``  table desired values; per-wheel sensitivity allocation with primary
-                   and secondary effect (:mod:`.allocation`), pressures p = F_B R_w / k;
-   and, where the variant's engine-cut switch is on (default: ``redesigned``), the
-   three-phase engine-torque cut: limit 0 at the start of an intervention (the engine's
-   net torque held at zero, drag covered), held at least ``cut_hold`` (200 ms, counted
-   from the start) and while active, then back to full linearly over ``cut_ramp`` (0.5 s).
+   ``redesigned``  table desired values; :func:`allocation_stage`: the per-wheel sensitivity
+                   allocation with primary and secondary effect (:mod:`.allocation`),
+                   pressures p = F_B R_w / k;
+
+5. :func:`engine_cut_stage`, where the variant's engine-cut switch is on (default:
+   ``redesigned``): the three-phase engine-torque cut, limit 0 at the start of an intervention
+   (the engine's net torque held at zero, drag covered), held at least ``cut_hold`` (200 ms,
+   counted from the start) and while active, then back to full linearly over ``cut_ramp``
+   (0.5 s).
 
 Inside the dead bands (|delta_SW| < 1 deg, |a_y| < 0.5 m/s^2) the last curve holds.
-The controller sees only the sensor record and writes only the actuation record: it
-never reaches into the plant.
+The controller sees only the sensor record and writes only the actuation record (their layout is
+:mod:`esp_cli.contract`): it never reaches into the plant.
+
+Controller state (``N_CTRL`` floats, :func:`new_state`), the memory between samples:
+
+==============  ==============================================================  =====
+slot            meaning                                                         unit
+==============  ==============================================================  =====
+C_ACTIVE        1 while intervening (the hysteresis' memory)                    -
+C_CURVE         last detected curve, +1 left, -1 right (held in the dead band)  -
+C_P + i         commanded ESP pressure per wheel (FL, FR, RL, RR)               bar
+C_PHASE         engine cut: 0 off, 2 cut and held, 3 ramp (1: its first sample) -
+C_CUT_T         time since the cut started                                      s
+C_RAMP_T        time into the ramp                                              s
+C_LIMIT         commanded engine-torque limit (NO_TORQUE_LIMIT_NM: none)        N m
+C_M             saturated LQR torque of the last sample                         N m
+C_R_DES         desired yaw rate of the last sample                             rad/s
+C_BETA_DES      desired side slip of the last sample                            rad
+==============  ==============================================================  =====
 """
 
 from __future__ import annotations
@@ -39,35 +62,111 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .. import contract as rec
+from ..constants import VARIANTS
+from ..contract import N_CTRL_OUT, O_ACTIVE, O_BETA_DES, O_M, O_R_DES
+from ..contract import NO_TORQUE_LIMIT_NM as LIMIT_OFF  # N m: "no engine-torque limit" (name kept for its importers)
+from ..fastmath import sign
 from ..jit import hot
-from ..vehicle import signals as s
-from .allocation import allocate
+from .allocation import allocate, force_to_pressure
 from .lqr import esp_gain
 from .reference import limits, single_track_reference, table_reference
 
-NONE, DIRECT, DUISBURG, IMPROVED, REDESIGNED = 0, 1, 2, 3, 4
-VARIANT_IDS = {"none": NONE, "direct": DIRECT, "duisburg": DUISBURG, "improved": IMPROVED, "redesigned": REDESIGNED}
-LIMIT_OFF = 1e6  # N m: no engine-torque limit
+__all__ = [
+    "LIMIT_OFF",
+    "N_CTRL",
+    "N_CTRL_OUT",
+    "O_ACTIVE",
+    "O_BETA_DES",
+    "O_M",
+    "O_R_DES",
+    "VARIANT_IDS",
+    "Activation",
+    "ControllerParams",
+    "EngineCut",
+    "Pressures",
+    "Reference",
+    "Rules",
+    "Torque",
+    "activation_stage",
+    "allocation_stage",
+    "controller_step",
+    "curve_rules_stage",
+    "engine_cut_stage",
+    "new_state",
+    "new_work",
+    "pressure_stepping_stage",
+    "reference_stage",
+    "torque_stage",
+]
 
-# controller state slots
+# the variants' ids are their positions in the one variant list
+VARIANT_IDS: dict[str, int] = {name: i for i, name in enumerate(VARIANTS)}
+NONE = VARIANT_IDS["none"]
+DIRECT = VARIANT_IDS["direct"]
+DUISBURG = VARIANT_IDS["duisburg"]
+IMPROVED = VARIANT_IDS["improved"]
+REDESIGNED = VARIANT_IDS["redesigned"]
+
+# controller state slots (table in the module docstring)
 C_ACTIVE = 0
 C_CURVE = 1
-C_P = 2  # four commanded pressures, bar
-C_PHASE = 6  # engine cut: 0 off, 1-2 cut and held, 3 ramp
-C_CUT_T = 7  # s since the cut started
-C_RAMP_T = 8  # s into the ramp
-C_LIMIT = 9  # N m
-C_M = 10  # N m, saturated LQR torque
+C_P = 2
+C_PHASE = 6
+C_CUT_T = 7
+C_RAMP_T = 8
+C_LIMIT = 9
+C_M = 10
 C_R_DES = 11
 C_BETA_DES = 12
 N_CTRL = 13
-# per-sample outputs recorded beside the sensor record
-O_R_DES, O_BETA_DES, O_M, O_ACTIVE = 0, 1, 2, 3
-N_CTRL_OUT = 4
+# scratch rows of the redesigned allocation: x, y, delta, F_max, F_y, F_B per wheel
+WORK_SHAPE = (6, 4)
+
+# the wheel braked for (oversteer, understeer) in a left curve and in a right one (DESIGN §4.6)
+LEFT_OUTER_FRONT, LEFT_INNER_REAR = 1, 2  # FR, RL
+RIGHT_OUTER_FRONT, RIGHT_INNER_REAR = 0, 3  # FL, RR
 
 
 class ControllerParams(NamedTuple):
-    """Read-only ESP parameters in SI units (bar for pressures)."""
+    """Read-only ESP parameters (SI units, pressures in bar); built by :func:`esp_cli.esp.params.build_controller`.
+
+    Flags are floats (0/1) so the tuple is homogeneous for the compiled loop.
+
+    ============  ==========================================================  ==========
+    field         meaning                                                     unit
+    ============  ==========================================================  ==========
+    variant       variant id, :data:`VARIANT_IDS`                             -
+    sample_time   controller sample time T_s                                  s
+    k_r           yaw-rate limit factor in r_max = k_r mu g / v               -
+    beta_factor   side-slip limit factor in beta_max = atan(f mu g)           s^2/m
+    m_lim         LQR torque weight, R = 1/M_lim^2 (not a bound)              N m
+    m_th          activation threshold (off below M_th/2)                     N m
+    m_sat         torque saturation; <= 0: from the wheel loads each sample   N m
+    v_min         activation speed                                            m/s
+    p_up          pressure build rate of the stepping variants                bar/s
+    p_down        pressure release rate                                       bar/s
+    p_max         largest ESP pressure                                        bar
+    v_ch          characteristic speed of the single-track reference          m/s
+    engine_cut    1: the three-phase engine cut is on for this variant        -
+    cut_hold      engine cut held at least this long                          s
+    cut_ramp      engine-torque limit ramp back to full                       s
+    torque_full   full-load engine torque (the ramp's end)                    N m
+    deadband_swa  |SWA| below which duisburg's curve holds                    rad
+    deadband_ay   |a_y| below which improved/redesigned's curve holds         m/s^2
+    refined       1: refined secondary-effect form of the allocation          -
+    mass          vehicle mass m                                              kg
+    yaw_inertia   yaw moment of inertia J_z                                   kg m^2
+    lf, lr        CoG to front / rear axle l_F, l_R                           m
+    c_front       front axle cornering stiffness C_1                          N/rad
+    c_rear        rear axle cornering stiffness C_2                           N/rad
+    wheelbase     wheelbase l (of the reference)                              m
+    steer_ratio   steering ratio i_L                                          -
+    track_f/_r    front / rear track width T                                  m
+    re_f, re_r    front / rear rolling radius R_w                             m
+    gain_f/_r     front / rear brake torque gain k                            N m/bar
+    ============  ==========================================================  ==========
+    """
 
     variant: float
     sample_time: float
@@ -75,7 +174,7 @@ class ControllerParams(NamedTuple):
     beta_factor: float
     m_lim: float
     m_th: float
-    m_sat: float  # <= 0: derived from the wheel loads
+    m_sat: float
     v_min: float
     p_up: float
     p_down: float
@@ -105,36 +204,63 @@ class ControllerParams(NamedTuple):
 
 
 def new_state() -> np.ndarray:
+    """A fresh controller state: inactive, left curve, no pressure, no cut, no torque limit."""
     state = np.zeros(N_CTRL)
     state[C_CURVE] = 1.0
     state[C_LIMIT] = LIMIT_OFF
     return state
 
 
-@hot
-def _sign(x: float) -> float:
-    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+def new_work() -> np.ndarray:
+    """The scratch array :func:`controller_step` needs (the caller owns it, so a sample allocates nothing)."""
+    return np.zeros(WORK_SHAPE)
 
 
-@hot
-def controller_step(cs, sensor, c, speeds, swas, r_table, beta_table, work, act, out):
-    """One controller sample: update the state ``cs``, write P_ESP/TORQUE_LIMIT/M_EXT into
-    ``act`` and the sample's desired values, torque and activity into ``out``. ``work`` is
-    a (6, 4) scratch array the caller owns, so the sample allocates nothing."""
-    variant = int(c.variant)
-    ts = c.sample_time
-    v = sensor[s.S_V]
-    swa = sensor[s.S_SWA]
+# --------------------------------------------------------------------------- stages
+
+
+class Reference(NamedTuple):
+    """Output of :func:`reference_stage`.
+
+    ========  =====================================================  =====
+    field     meaning                                                unit
+    ========  =====================================================  =====
+    mu        friction estimate mu_hat = sum F_max,i / sum F_z,i     -
+    r_max     yaw-rate limit k_r mu_hat g / max(v, 0.1)              rad/s
+    beta_max  side-slip limit atan(beta_factor mu_hat g)             rad
+    r_des     desired yaw rate, |r_des| <= r_max                     rad/s
+    beta_des  desired side slip, |beta_des| <= beta_max              rad
+    ========  =====================================================  =====
+    """
+
+    mu: float
+    r_max: float
+    beta_max: float
+    r_des: float
+    beta_des: float
+
+
+@hot(inline=True)
+def reference_stage(sensor, c, speeds, swas, r_table, beta_table) -> Reference:
+    """Stage 1: friction estimate and desired values (DESIGN §4.1, §4.6).
+
+        mu_hat = sum F_max,i / sum F_z,i   (1 when no wheel carries load)
+
+    ``redesigned`` reads (r_des, beta_des) from the calibrated table over (v, SWA) and clamps them
+    to (r_max, beta_max); the others use the single-track reference
+    r_des = v delta / (l (1 + v^2/v_ch^2)), beta_des = (r_des / v) (l_R - m l_F v^2 / (C_2 l)),
+    delta = SWA / i_L, r_des clamped before beta_des is formed (:func:`.reference.single_track_reference`).
+    """
+    v = sensor[rec.S_V]
+    swa = sensor[rec.S_SWA]
     sum_fz = 0.0
     sum_fmax = 0.0
     for i in range(4):
-        sum_fz += sensor[s.S_FZ + i]
-        sum_fmax += sensor[s.S_FMAX + i]
+        sum_fz += sensor[rec.S_FZ + i]
+        sum_fmax += sensor[rec.S_FMAX + i]
     mu = sum_fmax / sum_fz if sum_fz > 0.0 else 1.0
-
-    # desired values, clamped to what the road gives
     r_max, beta_max = limits(v, mu, c.k_r, c.beta_factor)
-    if variant == REDESIGNED:
+    if int(c.variant) == REDESIGNED:
         r_des, beta_des = table_reference(v, swa, speeds, swas, r_table, beta_table)
         r_des = min(max(r_des, -r_max), r_max)
         beta_des = min(max(beta_des, -beta_max), beta_max)
@@ -142,105 +268,292 @@ def controller_step(cs, sensor, c, speeds, swas, r_table, beta_table, work, act,
         r_des, beta_des = single_track_reference(
             v, swa, mu, c.steer_ratio, c.wheelbase, c.lf, c.lr, c.mass, c.c_rear, c.v_ch, c.k_r, c.beta_factor
         )
-    e_beta = sensor[s.S_BETA] - beta_des
-    e_r = sensor[s.S_R] - r_des
+    return Reference(mu, r_max, beta_max, r_des, beta_des)
 
-    # LQR at the current speed, then the saturation
-    m = 0.0
+
+class Torque(NamedTuple):
+    """Output of :func:`torque_stage`.
+
+    ======  =================================================================  =====
+    field   meaning                                                            unit
+    ======  =================================================================  =====
+    e_beta  side-slip error beta - beta_des                                    rad
+    e_r     yaw-rate error r - r_des                                           rad/s
+    m_lqr   LQR torque -(k1 e_beta + k2 e_r); 0 at v <= 0.5 m/s or no gain     N m
+    m_sat   saturation: c.m_sat, or max over sides of mu_hat sum F_z,i T/2     N m
+    m       the control torque, m_lqr clamped to +-m_sat (> 0 turns left)      N m
+    ======  =================================================================  =====
+    """
+
+    e_beta: float
+    e_r: float
+    m_lqr: float
+    m_sat: float
+    m: float
+
+
+@hot(inline=True)
+def torque_stage(sensor, c, ref: Reference) -> Torque:
+    """Stage 2: the LQR control torque and its saturation (DESIGN §4.2, §4.6).
+
+        M = -K e,   e = [beta - beta_des, r - r_des],   K = R^-1 E^T P   (:func:`.lqr.esp_gain` at v,
+        Q = diag(1/beta_max^2, 1/r_max^2), R = 1/M_lim^2),   |M| <= M_sat.
+
+    Default M_sat (c.m_sat <= 0): the moment one side's wheels can make,
+    max(mu_hat (F_z,FL T_F/2 + F_z,RL T_R/2), mu_hat (F_z,FR T_F/2 + F_z,RR T_R/2)).
+    """
+    v = sensor[rec.S_V]
+    e_beta = sensor[rec.S_BETA] - ref.beta_des
+    e_r = sensor[rec.S_R] - ref.r_des
+    m_lqr = 0.0
     if v > 0.5:
-        k1, k2 = esp_gain(v, c.mass, c.yaw_inertia, c.lf, c.lr, c.c_front, c.c_rear, beta_max, r_max, c.m_lim)
+        k1, k2 = esp_gain(v, c.mass, c.yaw_inertia, c.lf, c.lr, c.c_front, c.c_rear, ref.beta_max, ref.r_max, c.m_lim)
         if math.isfinite(k1) and math.isfinite(k2):
-            m = -(k1 * e_beta + k2 * e_r)
+            m_lqr = -(k1 * e_beta + k2 * e_r)
     m_sat = c.m_sat
     if m_sat <= 0.0:
-        left = mu * (sensor[s.S_FZ] * 0.5 * c.track_f + sensor[s.S_FZ + 2] * 0.5 * c.track_r)
-        right = mu * (sensor[s.S_FZ + 1] * 0.5 * c.track_f + sensor[s.S_FZ + 3] * 0.5 * c.track_r)
+        left = ref.mu * (sensor[rec.S_FZ] * 0.5 * c.track_f + sensor[rec.S_FZ + 2] * 0.5 * c.track_r)
+        right = ref.mu * (sensor[rec.S_FZ + 1] * 0.5 * c.track_f + sensor[rec.S_FZ + 3] * 0.5 * c.track_r)
         m_sat = max(left, right)
-    m = min(max(m, -m_sat), m_sat)
+    return Torque(e_beta, e_r, m_lqr, m_sat, min(max(m_lqr, -m_sat), m_sat))
 
-    # activation with hysteresis, the same for every variant
-    active = cs[C_ACTIVE] > 0.5
-    was_active = active
+
+class Activation(NamedTuple):
+    """Output of :func:`activation_stage`.
+
+    =======  ==========================================  =====
+    field    meaning                                     unit
+    =======  ==========================================  =====
+    active   the ESP intervenes this sample              -
+    started  it switched on at this sample               -
+    =======  ==========================================  =====
+    """
+
+    active: bool
+    started: bool
+
+
+@hot(inline=True)
+def activation_stage(was_active: bool, v: float, m: float, c) -> Activation:
+    """Stage 3: activation with hysteresis, the same for every variant (DESIGN §4.6).
+
+    On when v > v_min and |M| > M_th; once on, off when |M| < M_th / 2 or v <= v_min;
+    otherwise the previous state holds (v m/s, M N m).
+    """
+    active = was_active
     if v > c.v_min and abs(m) > c.m_th:
         active = True
     elif active and (abs(m) < 0.5 * c.m_th or v <= c.v_min):
         active = False
-    cs[C_ACTIVE] = 1.0 if active else 0.0
-    cs[C_M] = m
-    cs[C_R_DES] = r_des
-    cs[C_BETA_DES] = beta_des
+    return Activation(active, active and not was_active)
+
+
+class Rules(NamedTuple):
+    """Output of :func:`curve_rules_stage`.
+
+    =========  ==================================================  =====
+    field      meaning                                             unit
+    =========  ==================================================  =====
+    curve      +1 left curve, -1 right (held inside the dead band) -
+    oversteer  the car oversteers (else it understeers)            -
+    wheel      the wheel to brake, 0..3 = FL, FR, RL, RR           -
+    =========  ==================================================  =====
+    """
+
+    curve: float
+    oversteer: bool
+    wheel: int
+
+
+@hot(inline=True)
+def curve_rules_stage(
+    variant: int, last_curve: float, swa: float, ay: float, r: float, r_des: float, m: float, c
+) -> Rules:
+    """Stage 4a (``duisburg``, ``improved``): curve and under/oversteer rules (DESIGN §4.3, §4.6).
+
+    ``duisburg``: c = sign(SWA) when |SWA| >= deadband_swa (rad), oversteer when sign(r - r_des) = c.
+    ``improved``: c = sign(a_y) when |a_y| >= deadband_ay (m/s^2), oversteer when sign(M) = -c.
+    Otherwise the last curve holds. Oversteer brakes the outer front wheel, understeer the inner
+    rear: left curve FR / RL, right curve FL / RR. Returns :class:`Rules`.
+    """
+    curve = last_curve
+    if variant == DUISBURG:
+        if abs(swa) >= c.deadband_swa:
+            curve = sign(swa)
+        oversteer = sign(r - r_des) == curve
+    else:
+        if abs(ay) >= c.deadband_ay:
+            curve = sign(ay)
+        oversteer = sign(m) == -curve
+    if curve > 0.0:
+        wheel = LEFT_OUTER_FRONT if oversteer else LEFT_INNER_REAR
+    else:
+        wheel = RIGHT_OUTER_FRONT if oversteer else RIGHT_INNER_REAR
+    return Rules(curve, oversteer, wheel)
+
+
+class Pressures(NamedTuple):
+    """ESP pressure requests of one sample (bar, >= 0), FL, FR, RL, RR."""
+
+    fl: float
+    fr: float
+    rl: float
+    rr: float
+
+
+@hot(inline=True)
+def _stepped(p: float, selected: bool, c) -> float:
+    """One wheel's pressure stepping: p + p_up T_s up to p_max if selected, else p - p_down T_s down to 0."""
+    if selected:
+        return min(p + c.p_up * c.sample_time, c.p_max)
+    return max(p - c.p_down * c.sample_time, 0.0)
+
+
+@hot(inline=True)
+def pressure_stepping_stage(last: Pressures, wheel: int, active: bool, c) -> Pressures:
+    """Stage 4b (``duisburg``, ``improved``): pressure stepping (DESIGN §4.6).
+
+    While active the selected wheel's pressure rises at p_up (bar/s) to p_max (bar); every other
+    wheel's, and all of them once inactive, falls at p_down (bar/s) to 0, per sample of T_s (s):
+
+        p_k = min(p_{k-1} + p_up T_s, p_max)   (selected, active)
+        p_k = max(p_{k-1} - p_down T_s, 0)     (otherwise)
+    """
+    return Pressures(
+        _stepped(last.fl, active and wheel == 0, c),
+        _stepped(last.fr, active and wheel == 1, c),
+        _stepped(last.rl, active and wheel == 2, c),
+        _stepped(last.rr, active and wheel == 3, c),
+    )
+
+
+@hot(inline=True)
+def _brake_pressure(force: float, rolling_radius: float, gain: float, p_max: float) -> float:
+    """p = F_B R_w / k (bar) clamped to [0, p_max]."""
+    return min(max(force_to_pressure(force, rolling_radius, gain), 0.0), p_max)
+
+
+@hot(inline=True)
+def allocation_stage(sensor, c, m: float, active: bool, work) -> Pressures:
+    """Stage 4c (``redesigned``): the sensitivity allocation of M and its pressures (DESIGN §4.4, §4.6).
+
+    Wheel positions from the CoG (x forward, y left): x = l_F front, -l_R rear; y = +T/2 left,
+    -T/2 right. With the sensor's toe angles, F_max,i and F_y,i, :func:`.allocation.allocate`
+    gives the brake forces F_B,i (N) for M (N m) while active (none otherwise), and
+    p_i = F_B,i R_w / k (:func:`.allocation.force_to_pressure`) clamped to [0, p_max] (bar).
+    ``work`` is the caller's (6, 4) scratch: rows x, y, delta, F_max, F_y, F_B.
+    """
+    x, y, delta, fmax, fy, force = work[0], work[1], work[2], work[3], work[4], work[5]
+    for i in range(4):
+        force[i] = 0.0
+        front = i < 2
+        x[i] = c.lf if front else -c.lr
+        y[i] = 0.5 * (c.track_f if front else c.track_r) * (1.0 if i % 2 == 0 else -1.0)
+        delta[i] = sensor[rec.S_DELTA + i]
+        fmax[i] = sensor[rec.S_FMAX + i]
+        fy[i] = sensor[rec.S_FY + i]
+    if active:
+        allocate(m, x, y, delta, fmax, fy, c.refined > 0.5, force)
+    return Pressures(
+        _brake_pressure(force[0], c.re_f, c.gain_f, c.p_max),
+        _brake_pressure(force[1], c.re_f, c.gain_f, c.p_max),
+        _brake_pressure(force[2], c.re_r, c.gain_r, c.p_max),
+        _brake_pressure(force[3], c.re_r, c.gain_r, c.p_max),
+    )
+
+
+class EngineCut(NamedTuple):
+    """The engine cut's state, input and output of :func:`engine_cut_stage`.
+
+    ======  ==============================================================  =====
+    field   meaning                                                         unit
+    ======  ==============================================================  =====
+    phase   0 off, 1 cut started (within the sample), 2 cut and held, 3 ramp -
+    cut_t   time since the cut started                                      s
+    ramp_t  time into the ramp                                              s
+    limit   engine-torque limit (NO_TORQUE_LIMIT_NM: none)                  N m
+    ======  ==============================================================  =====
+    """
+
+    phase: float
+    cut_t: float
+    ramp_t: float
+    limit: float
+
+
+@hot(inline=True)
+def engine_cut_stage(last: EngineCut, started: bool, active: bool, c) -> EngineCut:
+    """Stage 5: the three-phase engine-torque cut (DESIGN §4.5, §4.6), one sample of T_s (s).
+
+    Phase 1, when an intervention starts (from off or during the ramp): limit 0, cut_t = 0.
+    Phase 2: limit 0 while cut_t < cut_hold (counted from the start, the sample of the start
+    included) or the ESP is active. Phase 3: limit = torque_full min(ramp_t / cut_ramp, 1),
+    then NO_TORQUE_LIMIT_NM once ramp_t >= cut_ramp (phase 0).
+    """
+    phase, cut_t, ramp_t, limit = last
+    ts = c.sample_time
+    if started and (phase == 0.0 or phase == 3.0):
+        phase = 1.0
+        cut_t = 0.0
+    if phase == 1.0 or phase == 2.0:
+        limit = 0.0
+        cut_t += ts
+        phase = 2.0
+        if cut_t >= c.cut_hold and not active:
+            phase = 3.0
+            ramp_t = 0.0
+    elif phase == 3.0:
+        ramp_t += ts
+        limit = c.torque_full * min(ramp_t / c.cut_ramp, 1.0)
+        if ramp_t >= c.cut_ramp:
+            phase = 0.0
+            limit = LIMIT_OFF
+    return EngineCut(phase, cut_t, ramp_t, limit)
+
+
+# --------------------------------------------------------------------------- the sample
+
+
+@hot
+def controller_step(cs, sensor, c, speeds, swas, r_table, beta_table, work, act, out):
+    """One controller sample: update the state ``cs``, write P_ESP/TORQUE_LIMIT/M_EXT into
+    ``act`` and the sample's desired values, torque and activity into ``out``
+    (:mod:`esp_cli.contract`'s ``O_*`` slots). ``work`` is a :func:`new_work` scratch array
+    the caller owns, so the sample allocates nothing."""
+    variant = int(c.variant)
+    ref = reference_stage(sensor, c, speeds, swas, r_table, beta_table)
+    tq = torque_stage(sensor, c, ref)
+    on = activation_stage(cs[C_ACTIVE] > 0.5, sensor[rec.S_V], tq.m, c)
+    cs[C_ACTIVE] = 1.0 if on.active else 0.0
+    cs[C_M] = tq.m
+    cs[C_R_DES] = ref.r_des
+    cs[C_BETA_DES] = ref.beta_des
 
     # the variant's action
-    act[s.M_EXT] = 0.0
-    for i in range(4):
-        act[s.P_ESP + i] = 0.0
+    m_ext = 0.0
+    p = Pressures(0.0, 0.0, 0.0, 0.0)
     if variant == DIRECT:
-        act[s.M_EXT] = m if active else 0.0
+        m_ext = tq.m if on.active else 0.0
     elif variant == DUISBURG or variant == IMPROVED:
-        if variant == DUISBURG:
-            if abs(swa) >= c.deadband_swa:
-                cs[C_CURVE] = _sign(swa)
-            curve = cs[C_CURVE]
-            oversteer = _sign(sensor[s.S_R] - r_des) == curve
-        else:
-            if abs(sensor[s.S_AY]) >= c.deadband_ay:
-                cs[C_CURVE] = _sign(sensor[s.S_AY])
-            curve = cs[C_CURVE]
-            oversteer = _sign(m) == -curve
-        if curve > 0.0:
-            selected = 1 if oversteer else 2  # left curve: outer front FR, inner rear RL
-        else:
-            selected = 0 if oversteer else 3  # right curve: FL, RR
-        for i in range(4):
-            p = cs[C_P + i]
-            if active and i == selected:
-                p = min(p + c.p_up * ts, c.p_max)
-            else:
-                p = max(p - c.p_down * ts, 0.0)
-            cs[C_P + i] = p
-            act[s.P_ESP + i] = p
+        rules = curve_rules_stage(
+            variant, cs[C_CURVE], sensor[rec.S_SWA], sensor[rec.S_AY], sensor[rec.S_R], ref.r_des, tq.m, c
+        )
+        cs[C_CURVE] = rules.curve
+        last = Pressures(cs[C_P], cs[C_P + 1], cs[C_P + 2], cs[C_P + 3])
+        p = pressure_stepping_stage(last, rules.wheel, on.active, c)
     elif variant == REDESIGNED:
-        x, y, delta, fmax, fy, force = work[0], work[1], work[2], work[3], work[4], work[5]
-        for i in range(4):
-            force[i] = 0.0
-            front = i < 2
-            x[i] = c.lf if front else -c.lr
-            y[i] = 0.5 * (c.track_f if front else c.track_r) * (1.0 if i % 2 == 0 else -1.0)
-            delta[i] = sensor[s.S_DELTA + i]
-            fmax[i] = sensor[s.S_FMAX + i]
-            fy[i] = sensor[s.S_FY + i]
-        if active:
-            allocate(m, x, y, delta, fmax, fy, c.refined > 0.5, force)
-        for i in range(4):
-            front = i < 2
-            p = force[i] * (c.re_f if front else c.re_r) / (c.gain_f if front else c.gain_r)
-            p = min(max(p, 0.0), c.p_max)
-            cs[C_P + i] = p
-            act[s.P_ESP + i] = p
+        p = allocation_stage(sensor, c, tq.m, on.active, work)
+    if variant != NONE and variant != DIRECT:
+        cs[C_P], cs[C_P + 1], cs[C_P + 2], cs[C_P + 3] = p.fl, p.fr, p.rl, p.rr
+    act[rec.M_EXT] = m_ext
+    act[rec.P_ESP], act[rec.P_ESP + 1], act[rec.P_ESP + 2], act[rec.P_ESP + 3] = p.fl, p.fr, p.rl, p.rr
 
-    # three-phase engine-torque cut
     if c.engine_cut > 0.5 and variant != NONE:
-        phase = cs[C_PHASE]
-        if active and not was_active and (phase == 0.0 or phase == 3.0):
-            phase = 1.0
-            cs[C_CUT_T] = 0.0
-        if phase == 1.0 or phase == 2.0:
-            cs[C_LIMIT] = 0.0
-            cs[C_CUT_T] += ts
-            phase = 2.0
-            if cs[C_CUT_T] >= c.cut_hold and not active:
-                phase = 3.0
-                cs[C_RAMP_T] = 0.0
-        elif phase == 3.0:
-            cs[C_RAMP_T] += ts
-            cs[C_LIMIT] = c.torque_full * min(cs[C_RAMP_T] / c.cut_ramp, 1.0)
-            if cs[C_RAMP_T] >= c.cut_ramp:
-                phase = 0.0
-                cs[C_LIMIT] = LIMIT_OFF
-        cs[C_PHASE] = phase
-    act[s.TORQUE_LIMIT] = cs[C_LIMIT]
+        cut = engine_cut_stage(EngineCut(cs[C_PHASE], cs[C_CUT_T], cs[C_RAMP_T], cs[C_LIMIT]), on.started, on.active, c)
+        cs[C_PHASE], cs[C_CUT_T], cs[C_RAMP_T], cs[C_LIMIT] = cut.phase, cut.cut_t, cut.ramp_t, cut.limit
+    act[rec.TORQUE_LIMIT] = cs[C_LIMIT]
 
-    out[O_R_DES] = r_des
-    out[O_BETA_DES] = beta_des
-    out[O_M] = m
+    out[O_R_DES] = ref.r_des
+    out[O_BETA_DES] = ref.beta_des
+    out[O_M] = tq.m
     out[O_ACTIVE] = cs[C_ACTIVE]

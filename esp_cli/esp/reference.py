@@ -17,10 +17,9 @@ import math
 
 import numpy as np
 
+from ..constants import G
 from ..desired_table import lookup
 from ..jit import hot
-
-G = 9.81
 
 
 @hot

@@ -28,6 +28,8 @@ any mu: the MF peak slip shrinks with mu because the slip stiffness does not sca
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 from ..jit import hot
 
 ABS_OFF = 0.0
@@ -36,6 +38,13 @@ ABS_HOLD = 2.0
 ABS_REAPPLY = 3.0
 DEEP_SLIP = 0.5  # a wheel this far towards locking that does not recover is released fully
 RECOVERY_RATE = 5.0  # 1/s: a locked wheel spinning up from slip 1 to 0 in 0.2 s
+
+
+class AbsStep(NamedTuple):
+    """Result of :func:`abs_update`."""
+
+    mode: float  # ABS_OFF, ABS_DUMP, ABS_HOLD or ABS_REAPPLY
+    ceiling: float  # pressure ceiling, bar
 
 
 @hot
@@ -55,37 +64,37 @@ def abs_update(
     dump_fraction: float,
     reapply_rate: float,
     dt: float,
-):
-    """One ABS step: returns the new (mode, ceiling). ``slip_rate`` is ds/dt in 1/s."""
+) -> AbsStep:
+    """One ABS step: the new phase and ceiling. ``slip_rate`` is ds/dt in 1/s."""
     if enabled < 0.5 or v_ref < min_speed or p_command <= 0.0:
-        return ABS_OFF, p_command
+        return AbsStep(ABS_OFF, p_command)
     dump_level = dump_ratio * slip_peak
     dumped = (1.0 - dump_fraction) * p_wheel
     if mode == ABS_OFF:
         if slip > dump_level:
-            return ABS_DUMP, dumped
-        return ABS_OFF, p_command
+            return AbsStep(ABS_DUMP, dumped)
+        return AbsStep(ABS_OFF, p_command)
     if mode == ABS_DUMP:
         # back below the dump level, or recovering fast enough (slip falling by more than
         # RECOVERY_RATE per second): stop releasing
         if slip_rate < 0.0 and (slip < dump_level or slip_rate < -RECOVERY_RATE):
-            return ABS_HOLD, ceiling
+            return AbsStep(ABS_HOLD, ceiling)
         if p_wheel <= ceiling + 0.5:  # released as far as asked and still not recovering
-            return ABS_DUMP, 0.0 if slip > DEEP_SLIP else dumped
-        return ABS_DUMP, ceiling
+            return AbsStep(ABS_DUMP, 0.0 if slip > DEEP_SLIP else dumped)
+        return AbsStep(ABS_DUMP, ceiling)
     if mode == ABS_HOLD:
         if slip > dump_level and slip_rate > 0.0:
-            return ABS_DUMP, min(ceiling, dumped)
+            return AbsStep(ABS_DUMP, min(ceiling, dumped))
         if slip < reapply_ratio * slip_peak:
-            return ABS_REAPPLY, ceiling
-        return ABS_HOLD, ceiling
+            return AbsStep(ABS_REAPPLY, ceiling)
+        return AbsStep(ABS_HOLD, ceiling)
     # reapply
     if slip > dump_level:
-        return ABS_DUMP, min(ceiling, dumped)
+        return AbsStep(ABS_DUMP, min(ceiling, dumped))
     ceiling += reapply_rate * dt
     if ceiling >= p_command:
-        return ABS_OFF, p_command
-    return ABS_REAPPLY, ceiling
+        return AbsStep(ABS_OFF, p_command)
+    return AbsStep(ABS_REAPPLY, ceiling)
 
 
 @hot

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import brentq
 
-from ..config.vehicle import GRAVITY, Vehicle, tyre_path
+from ..config.vehicle import Vehicle, tyre_path
 from . import signals as s
 from .plant import Plant, PlantParams
 from .powertrain import fixed_gears, fixed_table, initial_gear
@@ -224,4 +224,4 @@ def load_vehicle(path: Path | str) -> tuple[Vehicle, Plant]:
     return _cached(str(file), file.stat().st_mtime)
 
 
-__all__ = ["GRAVITY", "build_plant", "initial_state", "load_vehicle", "static_cornering_stiffness", "with_abs"]
+__all__ = ["build_plant", "initial_state", "load_vehicle", "static_cornering_stiffness", "with_abs"]

@@ -59,6 +59,24 @@ yaw equations, pitch and heave dynamics (longitudinal transfer is a first-order 
 suspension kinematics (roll steer, camber), aligning torque and steering-system
 dynamics (the steering-wheel angle is imposed), tyre vertical dynamics, aerodynamic lift,
 the differential's inertia. Gear shifts are instantaneous.
+
+Stages. ``plant_step`` is a chain of inlined stages, each a pure function of its inputs
+that returns a named tuple (``plant_step`` writes the results back into the state), apart
+from the two publishing stages, which write the sensor record:
+
+    steering  -> Steer      clipped steering-wheel angle, kinematic front toe (tangents)
+    loads     -> Loads      per-wheel F_z: static share, longitudinal and lateral transfer
+    for each wheel (FL, FR, RL, RR):
+      contact -> Contact    toe with compliance steer, contact velocities, relaxed slips, forces
+      brakes  -> Brake      braking slip, ABS phase and ceiling, wheel pressure
+      publish_wheel         the wheel's slots of the sensor record at t
+    wheels    -> Wheels     driveline and engine, wheel spin, gear shift
+    chassis   -> Chassis    body accelerations, yaw moment, roll acceleration
+    publish_chassis         the chassis slots of the sensor record at t
+    integrate -> Motion     semi-implicit Euler of the chassis, the load-transfer lags
+
+``tests/test_plant_stages.py`` checks each stage over one step against closed forms where
+they exist and against recorded values elsewhere.
 """
 
 from __future__ import annotations
@@ -66,8 +84,8 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numpy as np
-
+from ..constants import DIVERGED_SPEED_MPS, G
+from ..fastmath import sign
 from ..jit import hot
 from . import signals as s
 from .brakes import abs_update, hydraulics_update
@@ -77,10 +95,8 @@ from .steering import toe_tangents
 from .trig import atan, cos_sin
 from .tyre import MFTyre, ellipse_clamp, mf_forces, peak_slip
 
-GRAVITY = 9.81
 LOW_SLIP = 0.005  # braking slip below which the ABS needs no peak-slip estimate
 SETTLE_SPEED = 2.0  # m/s, below which the tyre deflection is bounded by friction
-DIVERGED_SPEED = 150.0  # m/s; faster is a numerical runaway, not a car
 
 
 class PlantParams(NamedTuple):
@@ -165,9 +181,88 @@ class Plant(NamedTuple):
     gears: tuple  # MAX_GEARS ratios, 0.0 past the top gear
 
 
-@hot
-def sign(x: float) -> float:
-    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+class Steer(NamedTuple):
+    """Result of :func:`steering`."""
+
+    swa: float  # steering-wheel angle, clipped to the steering's range, rad
+    tan_fl: float  # tangent of the kinematic toe angle, front left
+    tan_fr: float  # ... front right (rear toe is compliance steer only)
+
+
+class Loads(NamedTuple):
+    """Result of :func:`loads`."""
+
+    fz: tuple  # (FL, FR, RL, RR) vertical loads, clipped at 0, N
+    dfz_long: float  # longitudinal transfer m a_x* h / l, off the front axle onto the rear, N
+    dfz_f: float  # lateral transfer per front wheel, onto the right wheel when a_y > 0, N
+    dfz_r: float  # ... per rear wheel, N
+
+
+class Contact(NamedTuple):
+    """Result of :func:`contact`, one wheel."""
+
+    delta: float  # toe angle incl. compliance steer, rad (0.0 unless published)
+    mu: float  # road friction under the contact point
+    speed: float  # |V_cx|, contact-point speed along the wheel, m/s
+    vsx: float  # longitudinal slip velocity V_cx - omega R_e, m/s
+    kappa: float  # relaxed longitudinal slip at t + dt
+    alpha: float  # relaxed slip angle at t + dt, rad
+    fx: float  # longitudinal tyre force in the wheel frame, N
+    fy: float  # lateral tyre force in the wheel frame, N
+    fx_peak: float  # peak longitudinal force D_x, N
+    fy_peak: float  # peak lateral force D_y (the ESP's F_max), N
+    fx_body: float  # the tyre force in the body frame, N
+    fy_body: float
+    mz: float  # its yaw moment about the CoG, N m
+
+
+class Brake(NamedTuple):
+    """Result of :func:`brakes`, one wheel; the states at t + dt."""
+
+    slip: float  # braking slip V_sx / max(|V_cx|, 0.1 m/s), > 0 braking (the record has it negated)
+    mode: float  # ABS phase (brakes.ABS_OFF ... ABS_REAPPLY)
+    ceiling: float  # ABS pressure ceiling, bar
+    pressure: float  # wheel brake pressure, bar
+    peak_slip: float  # the ABS's cached tyre peak slip ...
+    peak_fz: float  # ... the load it was found at, N
+    peak_mu: float  # ... and the friction scaling
+
+
+class Wheels(NamedTuple):
+    """Result of :func:`wheels`: spin speeds and gear at t + dt, the engine at t."""
+
+    omega_fl: float  # rad/s
+    omega_fr: float
+    omega_rl: float
+    omega_rr: float
+    gear: int  # engaged gear after the shift rules
+    engine_torque: float  # net engine torque, N m
+    engine_speed: float  # rad/s
+
+
+class Chassis(NamedTuple):
+    """Result of :func:`chassis`: accelerations at t."""
+
+    ax: float  # body-frame acceleration of the CoG (sum F_x - F_aero) / m, m/s^2
+    ay: float  # sum F_y / m, m/s^2
+    mz: float  # yaw moment of the tyres plus the external one, N m
+    roll_acc: float  # roll acceleration, rad/s^2
+
+
+class Motion(NamedTuple):
+    """Result of :func:`integrate`: the chassis states at t + dt."""
+
+    x: float  # m
+    y: float
+    psi: float  # rad
+    vx: float  # m/s
+    vy: float
+    r: float  # rad/s
+    phi: float  # rad
+    phi_dot: float  # rad/s
+    ax_lag: float  # lagged accelerations for load transfer, m/s^2
+    ay_lag: float
+    time: float  # s
 
 
 @hot
@@ -186,27 +281,48 @@ def friction_step(omega: float, d_free: float, d_brake: float) -> float:
     return w - math.copysign(d_brake, w)
 
 
+@hot
+def is_diverged(state) -> bool:
+    """True once ``state`` is no longer a car: a NaN/inf anywhere in it, or a speed over
+    ground sqrt(v_x^2 + v_y^2) of ``DIVERGED_SPEED_MPS`` (150 m/s) or more.
+
+    The one divergence criterion of the project, checked by the step loop after every step
+    and callable from Python. NaN/inf in any slot makes the slots' sum non-finite (a sum of
+    finite slots overflows only for values near 1e308, a runaway too)."""
+    total = 0.0
+    for k in range(s.N_STATE):
+        total += state[k]
+    v2 = state[s.VX] * state[s.VX] + state[s.VY] * state[s.VY]
+    return not (v2 < DIVERGED_SPEED_MPS * DIVERGED_SPEED_MPS) or not math.isfinite(total)
+
+
 @hot(inline=True)
-def plant_step(state, act, plant, mu_default, patches, dt, sensor, publish=True):
-    """Advance ``state`` in place by ``dt``; write the sensor record at time t into ``sensor``.
+def steering(act, p: PlantParams) -> Steer:
+    """Steering-wheel angle delta_SW (rad) clipped to +-max_swa, and the kinematic front toe
 
-    ``publish=False`` skips the record's pure outputs that cost trigonometry (front toe
-    angles, beta, v) on steps where nobody reads them; every other slot is written."""
-    p = plant.p
-    inv_dt = 1.0 / dt
-    vx = state[s.VX]
-    vy = state[s.VY]
-    r = state[s.R]
-    psi = state[s.PSI]
-    phi = state[s.PHI]
-    phid = state[s.PHI_DOT]
-    cpsi = math.cos(psi)
-    spsi = math.sin(psi)
+        tan delta_L,R = l tan(delta_SW / i_L) / (l -+ k_A (T_F / 2) tan(delta_SW / i_L))
 
+    (:mod:`.steering`; full Ackermann for k_A = 1). Compliance steer is added per wheel in
+    :func:`contact`."""
     swa = min(max(act[s.SWA], -p.max_swa), p.max_swa)
     tan_fl, tan_fr = toe_tangents(swa, p.steer_ratio, p.ackermann, p.wheelbase, p.track_f)
+    return Steer(swa, tan_fl, tan_fr)
 
-    # vertical loads ------------------------------------------------------
+
+@hot(inline=True)
+def loads(state, p: PlantParams) -> Loads:
+    """Vertical wheel loads (N) from the static share and the lagged load transfers:
+
+        dF_z,long = m a_x* h / l                                  (half per wheel, front -, rear +)
+        dF_z,axle = [c phi + d dphi/dt + (m_s (l_other / l) h_rc + m_u R_e) a_y*] / T   (left -, right +)
+        F_z,i     = max(F_z,static,axle -+ dF_z,long / 2 -+ dF_z,axle, 0)
+
+    with a_x*, a_y* the lagged accelerations of the state (m/s^2), phi the roll angle (rad),
+    c, d the axle's roll stiffness (N m/rad) and damping (N m s/rad), h_rc its roll-centre
+    height and T its track (m). In a steady corner with phi = m_s h' a_y / (c_F + c_R)
+    (gravity's share of the roll moment left out) T_F dF_z,F + T_R dF_z,R = m h a_y."""
+    phi = state[s.PHI]
+    phid = state[s.PHI_DOT]
     dfz_long = p.mass * state[s.AX_LT] * p.cg_height / p.wheelbase
     ay_lt = state[s.AY_LT]
     dfz_f = (
@@ -217,181 +333,231 @@ def plant_step(state, act, plant, mu_default, patches, dt, sensor, publish=True)
         p.roll_stiff_r * phi + p.roll_damp_r * phid
         + (p.sprung_mass * p.lf / p.wheelbase * p.rc_height_r + p.unsprung_r * p.re_r) * ay_lt
     ) / p.track_r  # fmt: skip
+    fz = (
+        max(p.fz_static_f - 0.5 * dfz_long - dfz_f, 0.0),
+        max(p.fz_static_f - 0.5 * dfz_long + dfz_f, 0.0),
+        max(p.fz_static_r + 0.5 * dfz_long - dfz_r, 0.0),
+        max(p.fz_static_r + 0.5 * dfz_long + dfz_r, 0.0),
+    )
+    return Loads(fz, dfz_long, dfz_f, dfz_r)
 
-    fx_b_sum = 0.0
-    fy_b_sum = 0.0
-    mz = 0.0
-    for i in range(4):
-        front = i < 2
-        left = i % 2 == 0
-        side = 1.0 if left else -1.0
-        if front:
-            xi = p.lf
-            yi = 0.5 * p.track_f * side
-            # kinematic toe from its tangent, then the compliance angle added exactly
-            tk = tan_fl if left else tan_fr
-            ck = 1.0 / math.sqrt(1.0 + tk * tk)
-            sk = tk * ck
-            comp = -p.compliance_f * state[s.FY_PREV + i]
-            cc, sc = cos_sin(comp)
-            cd = ck * cc - sk * sc
-            sd = sk * cc + ck * sc
-            delta = (atan(tk) + comp) if publish else 0.0
-            fz = p.fz_static_f - 0.5 * dfz_long - side * dfz_f
-            re = p.re_f
-            sig_k = p.sigma_k_f
-            sig_a = p.sigma_a_f
-            damping = p.damping_f
-            low_damping = p.low_damping_f
-            lam_mu_nom = p.mu_nominal_f
-        else:
-            xi = -p.lr
-            yi = 0.5 * p.track_r * side
-            delta = -p.compliance_r * state[s.FY_PREV + i]
-            cd, sd = cos_sin(delta)
-            fz = p.fz_static_r + 0.5 * dfz_long - side * dfz_r
-            re = p.re_r
-            sig_k = p.sigma_k_r
-            sig_a = p.sigma_a_r
-            damping = p.damping_r
-            low_damping = p.low_damping_r
-            lam_mu_nom = p.mu_nominal_r
-        fz = max(fz, 0.0)
 
-        # road friction under the contact point
-        gx = state[s.X] + xi * cpsi - yi * spsi
-        gy = state[s.Y] + xi * spsi + yi * cpsi
-        mu = friction_at(mu_default, patches, gx, gy)
+@hot(inline=True)
+def contact(state, i, steer: Steer, fz, cpsi, spsi, plant: Plant, mu_default, patches, dt, publish) -> Contact:
+    """Wheel ``i``'s contact patch over one step: toe, slip velocities, relaxed slips, forces.
 
-        # contact-point velocities in the wheel frame
-        vxi = vx - r * yi
-        vyi = vy + r * xi
-        vcx = vxi * cd + vyi * sd
-        vcy = -vxi * sd + vyi * cd
-        omega = state[s.OMEGA + i]
-        vsx = vcx - omega * re
+    Toe: delta_i = delta_kin,i - e_axle F_y,i(t - dt) (front: kinematic toe from ``steer``;
+    rear: compliance only), added exactly through cos/sin of the compliance angle. Contact
+    point at (x_i, y_i) = (l_F or -l_R, +-T/2) in the body frame; its velocity in the wheel
+    frame, with (v_x, v_y, r) of the chassis (m/s, rad/s),
 
-        kappa = state[s.KAPPA + i]
-        alpha = state[s.ALPHA + i]
-        # each axle's coefficients passed straight from the plant tuple: no struct copy
-        if front:
-            fx, fy, fx_peak, fmax, k_lin, a_lin = mf_forces(
-                plant.tyre_f, fz, kappa, alpha, mu / lam_mu_nom, side, False
-            )
-        else:
-            fx, fy, fx_peak, fmax, k_lin, a_lin = mf_forces(
-                plant.tyre_r, fz, kappa, alpha, mu / lam_mu_nom, side, False
-            )
-        speed = abs(vcx)
-        # relaxation: implicit in the |V_cx| decay, explicit in the slip velocity. Near
-        # standstill the slip state is a contact-patch deflection u = sigma k, which
-        # friction bounds to where the linear force reaches the peak; the bound widens
-        # to the full slip range by SETTLE_SPEED.
-        blend = min(speed * (1.0 / SETTLE_SPEED), 1.0)
-        if blend < 1.0:
-            damping += low_damping * 0.5 * (1.0 + math.cos(math.pi * blend))
-        dts_k = dt / sig_k
-        dts_a = dt / sig_a
-        k_cap = k_lin + blend * (1.5 - k_lin)
-        a_cap = a_lin + blend * (1.5 - a_lin)
-        kappa_new = min(max((kappa - dts_k * vsx) / (1.0 + dts_k * speed), -k_cap), k_cap)
-        alpha_new = min(max((alpha + dts_a * vcy) / (1.0 + dts_a * speed), -a_cap), a_cap)
-        state[s.KAPPA + i] = kappa_new
-        state[s.ALPHA + i] = alpha_new
-        # carcass damping on the deflection rate u' = sigma d(slip)/dt, within the peak force
-        # (the old slip taken to the new bound, so a shrinking bound is not a deflection rate)
-        kappa_rate = (kappa_new - min(max(kappa, -k_cap), k_cap)) * inv_dt
-        alpha_rate = (alpha_new - min(max(alpha, -a_cap), a_cap)) * inv_dt
-        fx = min(max(fx + damping * sig_k * kappa_rate, -fx_peak), fx_peak)
-        fy_damp = damping * sig_a * alpha_rate
-        fy = min(max(fy - fy_damp, -fmax), fmax)  # F_y ~ -C alpha in ISO signs
-        fx, fy = ellipse_clamp(fx, fy, fx_peak, fmax)  # the tyre's bound, after the damping
+        V_cx = (v_x - r y_i) cos delta + (v_y + r x_i) sin delta
+        V_cy = -(v_x - r y_i) sin delta + (v_y + r x_i) cos delta,    V_sx = V_cx - omega R_e.
 
-        state[s.FY_PREV + i] = fy
-        fxb = fx * cd - fy * sd
-        fyb = fx * sd + fy * cd
-        fx_b_sum += fxb
-        fy_b_sum += fyb
-        mz += xi * fyb - yi * fxb
+    Friction mu from the road at the contact point (road frame via psi). Relaxation,
+    implicit in the |V_cx| decay: k' = (k - dt/sigma_k V_sx) / (1 + dt/sigma_k |V_cx|),
+    a' = (a + dt/sigma_a V_cy) / (1 + dt/sigma_a |V_cx|), each bounded near standstill (see
+    the module doc). Forces: Magic Formula 6.1 at (F_z, k, a, mu / mu_nominal), plus the
+    carcass damping c sigma dk/dt (resp. -c sigma da/dt) within the peak forces D_x, D_y,
+    then the friction ellipse (F_x / D_x)^2 + (F_y / D_y)^2 <= 1. Body-frame force
+    (F_x cos delta - F_y sin delta, F_x sin delta + F_y cos delta), N, and its yaw moment
+    x_i F_y,body - y_i F_x,body, N m."""
+    p = plant.p
+    vx = state[s.VX]
+    vy = state[s.VY]
+    r = state[s.R]
+    inv_dt = 1.0 / dt
+    front = i < 2
+    left = i % 2 == 0
+    side = 1.0 if left else -1.0
+    if front:
+        xi = p.lf
+        yi = 0.5 * p.track_f * side
+        # kinematic toe from its tangent, then the compliance angle added exactly
+        tk = steer.tan_fl if left else steer.tan_fr
+        ck = 1.0 / math.sqrt(1.0 + tk * tk)
+        sk = tk * ck
+        comp = -p.compliance_f * state[s.FY_PREV + i]
+        cc, sc = cos_sin(comp)
+        cd = ck * cc - sk * sc
+        sd = sk * cc + ck * sc
+        delta = (atan(tk) + comp) if publish else 0.0
+        re = p.re_f
+        sig_k = p.sigma_k_f
+        sig_a = p.sigma_a_f
+        damping = p.damping_f
+        low_damping = p.low_damping_f
+        lam_mu_nom = p.mu_nominal_f
+    else:
+        xi = -p.lr
+        yi = 0.5 * p.track_r * side
+        delta = -p.compliance_r * state[s.FY_PREV + i]
+        cd, sd = cos_sin(delta)
+        re = p.re_r
+        sig_k = p.sigma_k_r
+        sig_a = p.sigma_a_r
+        damping = p.damping_r
+        low_damping = p.low_damping_r
+        lam_mu_nom = p.mu_nominal_r
 
-        if publish:
-            sensor[s.S_DELTA + i] = delta
-        sensor[s.S_FZ + i] = fz
-        sensor[s.S_FMAX + i] = fmax
-        sensor[s.S_FXMAX + i] = fx_peak
-        sensor[s.S_FX + i] = fx
-        sensor[s.S_FY + i] = fy
-        sensor[s.S_OMEGA + i] = omega
-        sensor[s.S_MU + i] = mu
-        slip_den = max(speed, 0.1)
-        brake_slip = vsx / slip_den
-        sensor[s.S_SLIP + i] = -brake_slip
-        sensor[s.S_P + i] = state[s.P_WHEEL + i]
-        sensor[s.S_ABS + i] = 1.0 if state[s.ABS_MODE + i] != 0.0 else 0.0
+    # road friction under the contact point
+    gx = state[s.X] + xi * cpsi - yi * spsi
+    gy = state[s.Y] + xi * spsi + yi * cpsi
+    mu = friction_at(mu_default, patches, gx, gy)
 
-        # ABS and hydraulics (the pressure acts on the wheel from the next step)
-        p_driver = act[s.P_DRIVER] * (1.0 if front else p.rear_ratio)
-        p_command = min(max(p_driver, act[s.P_ESP + i], 0.0), p.p_max)
-        slip_rate = (brake_slip - state[s.SLIP_PREV + i]) * inv_dt
-        state[s.SLIP_PREV + i] = brake_slip
-        # the tyre's peak slip only matters to the ABS once the wheel slips noticeably: the
-        # bundled tyre peaks beyond 0.006 even at mu = 0.05, so below LOW_SLIP the ABS builds
-        # or holds either way
-        # It depends on load and friction only: cached, and found again once the load has
-        # moved by 1 % or the friction changed (the peak slip then moves by well under 1 %).
-        s_peak = 0.1
-        if p_command > 0.0 and p.abs_enabled > 0.5 and brake_slip > LOW_SLIP:
-            lam = mu / lam_mu_nom
-            if abs(fz - state[s.PEAK_FZ + i]) > 0.01 * fz or lam != state[s.PEAK_MU + i]:
-                if front:
-                    state[s.PEAK_SLIP + i] = peak_slip(plant.tyre_f, fz, lam)
-                else:
-                    state[s.PEAK_SLIP + i] = peak_slip(plant.tyre_r, fz, lam)
-                state[s.PEAK_FZ + i] = fz
-                state[s.PEAK_MU + i] = lam
-            s_peak = state[s.PEAK_SLIP + i]
-        mode, ceiling = abs_update(
-            state[s.ABS_MODE + i], state[s.P_ABS + i], p_command, state[s.P_WHEEL + i],
-            brake_slip, slip_rate, s_peak, speed, p.abs_enabled, p.abs_min_speed,
-            p.abs_dump_ratio, p.abs_reapply_ratio, p.abs_dump_fraction, p.abs_reapply_rate, dt,
-        )  # fmt: skip
-        state[s.ABS_MODE + i] = mode
-        state[s.P_ABS + i] = ceiling
-        target = p_command if mode == 0.0 else min(p_command, ceiling)
-        state[s.P_WHEEL + i] = hydraulics_update(
-            state[s.P_WHEEL + i], target, p.tau_brake, p.build_rate, p.release_rate, p.p_max, dt
-        )
+    # contact-point velocities in the wheel frame
+    vxi = vx - r * yi
+    vyi = vy + r * xi
+    vcx = vxi * cd + vyi * sd
+    vcy = -vxi * sd + vyi * cd
+    vsx = vcx - state[s.OMEGA + i] * re
 
-    # chassis accelerations -----------------------------------------------
-    f_aero = p.drag_factor * vx * abs(vx)
-    ax = (fx_b_sum - f_aero) / p.mass
-    ay = fy_b_sum / p.mass
-    mz += act[s.M_EXT]
+    kappa = state[s.KAPPA + i]
+    alpha = state[s.ALPHA + i]
+    # each axle's coefficients passed straight from the plant tuple: no struct copy
+    if front:
+        f = mf_forces(plant.tyre_f, fz, kappa, alpha, mu / lam_mu_nom, side, False)
+    else:
+        f = mf_forces(plant.tyre_r, fz, kappa, alpha, mu / lam_mu_nom, side, False)
+    speed = abs(vcx)
+    # relaxation: implicit in the |V_cx| decay, explicit in the slip velocity. Near
+    # standstill the slip state is a contact-patch deflection u = sigma k, which
+    # friction bounds to where the linear force reaches the peak; the bound widens
+    # to the full slip range by SETTLE_SPEED.
+    blend = min(speed * (1.0 / SETTLE_SPEED), 1.0)
+    if blend < 1.0:
+        damping += low_damping * 0.5 * (1.0 + math.cos(math.pi * blend))
+    dts_k = dt / sig_k
+    dts_a = dt / sig_a
+    k_cap = f.kappa_lin + blend * (1.5 - f.kappa_lin)
+    a_cap = f.alpha_lin + blend * (1.5 - f.alpha_lin)
+    kappa_new = min(max((kappa - dts_k * vsx) / (1.0 + dts_k * speed), -k_cap), k_cap)
+    alpha_new = min(max((alpha + dts_a * vcy) / (1.0 + dts_a * speed), -a_cap), a_cap)
+    # carcass damping on the deflection rate u' = sigma d(slip)/dt, within the peak force
+    # (the old slip taken to the new bound, so a shrinking bound is not a deflection rate)
+    kappa_rate = (kappa_new - min(max(kappa, -k_cap), k_cap)) * inv_dt
+    alpha_rate = (alpha_new - min(max(alpha, -a_cap), a_cap)) * inv_dt
+    fx = min(max(f.fx + damping * sig_k * kappa_rate, -f.dx), f.dx)
+    fy_damp = damping * sig_a * alpha_rate
+    fy = min(max(f.fy - fy_damp, -f.dy), f.dy)  # F_y ~ -C alpha in ISO signs
+    fx, fy = ellipse_clamp(fx, fy, f.dx, f.dy)  # the tyre's bound, after the damping
 
-    # powertrain and wheel spin -------------------------------------------
+    fxb = fx * cd - fy * sd
+    fyb = fx * sd + fy * cd
+    return Contact(delta, mu, speed, vsx, kappa_new, alpha_new, fx, fy, f.dx, f.dy, fxb, fyb, xi * fyb - yi * fxb)
+
+
+@hot(inline=True)
+def brakes(state, act, i, fz, tyre: Contact, plant: Plant, dt) -> Brake:
+    """Wheel ``i``'s braking slip, ABS and hydraulics over one step (the pressure acts on the
+    wheel from the next step).
+
+    Braking slip s = V_sx / max(|V_cx|, 0.1 m/s) (> 0 braking), its rate (s - s(t - dt)) / dt
+    in 1/s. Command p* = min(max(p_driver k_axle, p_ESP,i, 0), p_max) in bar, k_axle 1 front
+    and the rear pressure ratio rear. The ABS (:func:`.brakes.abs_update`) regulates s around
+    the tyre's peak slip s_pk(F_z, mu) and caps p* by its ceiling; s_pk is found again only
+    once the load moved by 1 % or the friction changed, and only once the wheel slips more
+    than ``LOW_SLIP`` under a command (below it the ABS builds or holds either way). The wheel
+    pressure then follows min(p*, ceiling) through the lagged, rate-limited hydraulics
+    (:func:`.brakes.hydraulics_update`)."""
+    p = plant.p
+    front = i < 2
+    brake_slip = tyre.vsx / max(tyre.speed, 0.1)
+    p_driver = act[s.P_DRIVER] * (1.0 if front else p.rear_ratio)
+    p_command = min(max(p_driver, act[s.P_ESP + i], 0.0), p.p_max)
+    slip_rate = (brake_slip - state[s.SLIP_PREV + i]) * (1.0 / dt)
+    pk_slip = state[s.PEAK_SLIP + i]
+    pk_fz = state[s.PEAK_FZ + i]
+    pk_mu = state[s.PEAK_MU + i]
+    s_peak = 0.1
+    if p_command > 0.0 and p.abs_enabled > 0.5 and brake_slip > LOW_SLIP:
+        lam = tyre.mu / (p.mu_nominal_f if front else p.mu_nominal_r)
+        # the peak slip depends on load and friction only: cached (it then moves by well under 1 %)
+        if abs(fz - pk_fz) > 0.01 * fz or lam != pk_mu:
+            if front:
+                pk_slip = peak_slip(plant.tyre_f, fz, lam)
+            else:
+                pk_slip = peak_slip(plant.tyre_r, fz, lam)
+            pk_fz = fz
+            pk_mu = lam
+        s_peak = pk_slip
+    step = abs_update(
+        state[s.ABS_MODE + i], state[s.P_ABS + i], p_command, state[s.P_WHEEL + i],
+        brake_slip, slip_rate, s_peak, tyre.speed, p.abs_enabled, p.abs_min_speed,
+        p.abs_dump_ratio, p.abs_reapply_ratio, p.abs_dump_fraction, p.abs_reapply_rate, dt,
+    )  # fmt: skip
+    target = p_command if step.mode == 0.0 else min(p_command, step.ceiling)
+    pressure = hydraulics_update(state[s.P_WHEEL + i], target, p.tau_brake, p.build_rate, p.release_rate, p.p_max, dt)
+    return Brake(brake_slip, step.mode, step.ceiling, pressure, pk_slip, pk_fz, pk_mu)
+
+
+@hot(inline=True)
+def publish_wheel(sensor, state, i, fz, tyre: Contact, brake: Brake, publish) -> None:
+    """Write wheel ``i``'s slots of the sensor record at t: toe (if ``publish``), spin speed,
+    F_z, D_y (F_max), D_x, F_x, F_y (N, wheel frame), road mu, kinematic slip, wheel pressure
+    (bar) and whether the ABS limits it. Called before the wheel's states move to t + dt."""
+    if publish:
+        sensor[s.S_DELTA + i] = tyre.delta
+    sensor[s.S_FZ + i] = fz
+    sensor[s.S_FMAX + i] = tyre.fy_peak
+    sensor[s.S_FXMAX + i] = tyre.fx_peak
+    sensor[s.S_FX + i] = tyre.fx
+    sensor[s.S_FY + i] = tyre.fy
+    sensor[s.S_OMEGA + i] = state[s.OMEGA + i]
+    sensor[s.S_MU + i] = tyre.mu
+    sensor[s.S_SLIP + i] = -brake.slip  # < 0 braking, as the tyre's kappa
+    sensor[s.S_P + i] = state[s.P_WHEEL + i]
+    sensor[s.S_ABS + i] = 1.0 if state[s.ABS_MODE + i] != 0.0 else 0.0
+
+
+@hot(inline=True)
+def _free_spin(state, sensor, i, d0, coupled, t_axle, p: PlantParams, dt):
+    """Wheel ``i``'s spin speed at t + dt unless it is part of the coupled driven pair:
+    J_w (omega' - omega) / dt = T_drive - R_e F_x - f_R F_z R_e s(omega), then the brake
+    torque k p as a Coulomb friction (:func:`friction_step`)."""
+    driven = i == d0 or i == d0 + 1
+    if coupled and driven:
+        return state[s.OMEGA + i]  # the pair's mean and difference modes instead
+    front = i < 2
+    re = p.re_f if front else p.re_r
+    iw = p.iw_f if front else p.iw_r
+    t_net = -sensor[s.S_FX + i] * re - rolling_torque(p.rolling_resistance, sensor[s.S_FZ + i], re, state[s.OMEGA + i])
+    if driven:
+        t_net += 0.5 * t_axle
+    t_brake = (p.brake_gain_f if front else p.brake_gain_r) * sensor[s.S_P + i]
+    return friction_step(state[s.OMEGA + i], dt * t_net / iw, dt * t_brake / iw)
+
+
+@hot(inline=True)
+def wheels(state, act, sensor, plant: Plant, dt) -> Wheels:
+    """Driveline and wheel spin over one step, from the tyre forces F_x, loads F_z and brake
+    pressures p at t as published in ``sensor`` (N, N, bar) and the spin speeds omega (rad/s).
+
+    Engine and gearbox (:func:`.powertrain.driveline`) give the axle torque T_axle and, with
+    the clutch engaged above idle, the engine inertia J_e i^2 reflected to the axle. Free
+    wheels: J_w d(omega)/dt = T_drive - R_e F_x - f_R F_z R_e s(omega) - k p sign(omega)
+    with the brake as a Coulomb torque (T_drive = T_axle / 2 on a driven wheel). The driven
+    pair locked to the engine through the open differential, explicit Euler:
+
+        (2 J_w + J_e i^2) d(omega_mean)/dt = T_axle + T_L + T_R
+        2 J_w d(omega_diff)/dt             = T_L - T_R,       omega_L,R = omega_mean +- omega_diff
+
+    T_L,R the wheels' tyre, rolling and brake torques (N m); a brake cannot drive a wheel
+    through zero. Gears shift by the axle speed at t with the clutch engaged."""
+    p = plant.p
     gear = int(state[s.GEAR])
     d0 = 0 if p.driven_front > 0.5 else 2
     omega_axle = 0.5 * (state[s.OMEGA + d0] + state[s.OMEGA + d0 + 1])
-    t_axle, j_engine, t_engine, omega_engine = driveline(
+    drive = driveline(
         act[s.THROTTLE], act[s.CLUTCH], act[s.TORQUE_LIMIT], omega_axle, gear, plant.gears,
         p.final_drive, p.efficiency, p.idle_speed, p.max_engine_speed, p.engine_inertia,
         plant.full_load, plant.drag,
     )  # fmt: skip
-    coupled = j_engine > 0.0  # driven pair locked to the engine through the clutch
-    for i in range(4):
-        front = i < 2
-        re = p.re_f if front else p.re_r
-        iw = p.iw_f if front else p.iw_r
-        driven = i == d0 or i == d0 + 1
-        if coupled and driven:
-            continue  # the pair's mean and difference modes below
-        t_net = -sensor[s.S_FX + i] * re - rolling_torque(
-            p.rolling_resistance, sensor[s.S_FZ + i], re, state[s.OMEGA + i]
-        )
-        if driven:
-            t_net += 0.5 * t_axle
-        t_brake = (p.brake_gain_f if front else p.brake_gain_r) * sensor[s.S_P + i]
-        state[s.OMEGA + i] = friction_step(state[s.OMEGA + i], dt * t_net / iw, dt * t_brake / iw)
+    coupled = drive.engine_inertia > 0.0  # driven pair locked to the engine through the clutch
+    om_fl = _free_spin(state, sensor, 0, d0, coupled, drive.axle_torque, p, dt)
+    om_fr = _free_spin(state, sensor, 1, d0, coupled, drive.axle_torque, p, dt)
+    om_rl = _free_spin(state, sensor, 2, d0, coupled, drive.axle_torque, p, dt)
+    om_rr = _free_spin(state, sensor, 3, d0, coupled, drive.axle_torque, p, dt)
     if coupled:
         re = p.re_f if d0 == 0 else p.re_r
         iw = p.iw_f if d0 == 0 else p.iw_r
@@ -402,66 +568,159 @@ def plant_step(state, act, plant, mu_default, patches, dt, sensor, publish=True)
         t_r = -sensor[s.S_FX + d0 + 1] * re - rolling_torque(p.rolling_resistance, sensor[s.S_FZ + d0 + 1], re, om_r)
         t_l -= gain * sensor[s.S_P + d0] * sign(om_l)
         t_r -= gain * sensor[s.S_P + d0 + 1] * sign(om_r)
-        mean_acc = (t_axle + t_l + t_r) / (2.0 * iw + j_engine)
+        mean_acc = (drive.axle_torque + t_l + t_r) / (2.0 * iw + drive.engine_inertia)
         diff_acc = (t_l - t_r) / (2.0 * iw)
         new_l = om_l + dt * (mean_acc + diff_acc)
         new_r = om_r + dt * (mean_acc - diff_acc)
         # a brake cannot drive a wheel through zero
-        state[s.OMEGA + d0] = 0.0 if new_l * om_l < 0.0 else new_l
-        state[s.OMEGA + d0 + 1] = 0.0 if new_r * om_r < 0.0 else new_r
-    state[s.GEAR] = (
+        new_l = 0.0 if new_l * om_l < 0.0 else new_l
+        new_r = 0.0 if new_r * om_r < 0.0 else new_r
+        if d0 == 0:
+            om_fl, om_fr = new_l, new_r
+        else:
+            om_rl, om_rr = new_l, new_r
+    gear_next = (
         select_gear(gear, omega_axle, plant.gears, p.final_drive, p.upshift, p.downshift)
         if act[s.CLUTCH] > 0.5
         else gear
     )
+    return Wheels(om_fl, om_fr, om_rl, om_rr, gear_next, drive.engine_torque, drive.engine_speed)
 
-    # roll ------------------------------------------------------------------
+
+@hot(inline=True)
+def chassis(state, act, fx_sum, fy_sum, mz_tyres, p: PlantParams) -> Chassis:
+    """Body accelerations at t from the summed body-frame tyre forces (N) and yaw moment (N m):
+
+        a_x = (sum F_x - 1/2 rho c_d A v_x |v_x|) / m      a_y = sum F_y / m      (m/s^2)
+        M_z = sum (x_i F_y,i - y_i F_x,i) + M_ext                                 (N m)
+        d2phi/dt2 = [m_s h' (a_y + g phi) - (c_F + c_R) phi - (d_F + d_R) dphi/dt] / (I_xx + m_s h'^2)
+
+    a_x, a_y are the body-frame accelerations without the centripetal terms (r v_y, -r v_x),
+    which :func:`integrate` adds."""
+    vx = state[s.VX]
+    phi = state[s.PHI]
+    phid = state[s.PHI_DOT]
+    f_aero = p.drag_factor * vx * abs(vx)
+    ax = (fx_sum - f_aero) / p.mass
+    ay = fy_sum / p.mass
     roll_acc = (
-        p.sprung_mass * p.roll_arm * (ay + GRAVITY * phi)
+        p.sprung_mass * p.roll_arm * (ay + G * phi)
         - (p.roll_stiff_f + p.roll_stiff_r) * phi
         - (p.roll_damp_f + p.roll_damp_r) * phid
     ) / p.roll_inertia_axis
+    return Chassis(ax, ay, mz_tyres + act[s.M_EXT], roll_acc)
 
-    # sensor record at time t -------------------------------------------------
+
+@hot(inline=True)
+def publish_chassis(sensor, state, act, swa, acc: Chassis, wheel: Wheels, publish) -> None:
+    """Write the chassis slots of the sensor record at t: time, pose, velocities, speed and
+    side slip beta = atan2(v_y, v_x) (if ``publish``), accelerations, yaw rate, the clipped
+    steering-wheel angle, roll, the engine (torque, speed, gear) and the ESP's inputs."""
+    vx = state[s.VX]
+    vy = state[s.VY]
     sensor[s.S_T] = state[s.TIME]
     sensor[s.S_X] = state[s.X]
     sensor[s.S_Y] = state[s.Y]
-    sensor[s.S_PSI] = psi
+    sensor[s.S_PSI] = state[s.PSI]
     sensor[s.S_VX] = vx
     sensor[s.S_VY] = vy
     if publish:
         sensor[s.S_V] = math.sqrt(vx * vx + vy * vy)
         sensor[s.S_BETA] = math.atan2(vy, vx) if vx * vx + vy * vy > 1e-12 else 0.0
-    sensor[s.S_AX] = ax
-    sensor[s.S_AY] = ay
-    sensor[s.S_R] = r
+    sensor[s.S_AX] = acc.ax
+    sensor[s.S_AY] = acc.ay
+    sensor[s.S_R] = state[s.R]
     sensor[s.S_SWA] = swa
-    sensor[s.S_PHI] = phi
-    sensor[s.S_ENGINE_TORQUE] = t_engine
-    sensor[s.S_ENGINE_SPEED] = omega_engine
-    sensor[s.S_GEAR] = gear
+    sensor[s.S_PHI] = state[s.PHI]
+    sensor[s.S_ENGINE_TORQUE] = wheel.engine_torque
+    sensor[s.S_ENGINE_SPEED] = wheel.engine_speed
+    sensor[s.S_GEAR] = state[s.GEAR]
     sensor[s.S_TORQUE_LIMIT] = act[s.TORQUE_LIMIT]
     sensor[s.S_M_EXT] = act[s.M_EXT]
 
-    # semi-implicit Euler: velocities first, then positions with the new velocities
-    vx_new = vx + dt * (ax + r * vy)
-    vy_new = vy + dt * (ay - r * vx)
-    r_new = r + dt * mz / p.yaw_inertia
-    state[s.VX] = vx_new
-    state[s.VY] = vy_new
-    state[s.R] = r_new
-    state[s.PSI] = psi + dt * r_new
-    state[s.X] += dt * (vx_new * cpsi - vy_new * spsi)
-    state[s.Y] += dt * (vx_new * spsi + vy_new * cpsi)
-    phid_new = phid + dt * roll_acc
-    state[s.PHI_DOT] = phid_new
-    state[s.PHI] = phi + dt * phid_new
-    # first-order lags, implicit Euler
-    state[s.AX_LT] += (ax - state[s.AX_LT]) * dt / (p.tau_pitch + dt)
-    state[s.AY_LT] += (ay - state[s.AY_LT]) * dt / (p.tau_lat + dt)
-    state[s.TIME] += dt
+
+@hot(inline=True)
+def integrate(state, acc: Chassis, cpsi, spsi, p: PlantParams, dt) -> Motion:
+    """Chassis states at t + dt, semi-implicit (symplectic) Euler: velocities first,
+
+        v_x' = v_x + dt (a_x + r v_y)    v_y' = v_y + dt (a_y - r v_x)    r' = r + dt M_z / J_z
+        dphi/dt' = dphi/dt + dt d2phi/dt2
+
+    then positions with the new velocities (psi' = psi + dt r', x' = x + dt (v_x' cos psi -
+    v_y' sin psi), y' = y + dt (v_x' sin psi + v_y' cos psi), phi' = phi + dt dphi/dt'), and
+    the load-transfer lags a* by implicit Euler, a*' = a* + (a - a*) dt / (tau + dt), tau the
+    pitch resp. lateral time constant. ``cpsi``, ``spsi``: cos and sin of psi at t."""
+    vx = state[s.VX]
+    vy = state[s.VY]
+    r = state[s.R]
+    vx_new = vx + dt * (acc.ax + r * vy)
+    vy_new = vy + dt * (acc.ay - r * vx)
+    r_new = r + dt * acc.mz / p.yaw_inertia
+    phid_new = state[s.PHI_DOT] + dt * acc.roll_acc
+    return Motion(
+        x=state[s.X] + dt * (vx_new * cpsi - vy_new * spsi),
+        y=state[s.Y] + dt * (vx_new * spsi + vy_new * cpsi),
+        psi=state[s.PSI] + dt * r_new,
+        vx=vx_new,
+        vy=vy_new,
+        r=r_new,
+        phi=state[s.PHI] + dt * phid_new,
+        phi_dot=phid_new,
+        ax_lag=state[s.AX_LT] + (acc.ax - state[s.AX_LT]) * dt / (p.tau_pitch + dt),
+        ay_lag=state[s.AY_LT] + (acc.ay - state[s.AY_LT]) * dt / (p.tau_lat + dt),
+        time=state[s.TIME] + dt,
+    )
 
 
-def diverged(state: np.ndarray) -> bool:
-    """True if the state holds NaN/inf or a runaway speed."""
-    return (not np.all(np.isfinite(state))) or math.hypot(state[s.VX], state[s.VY]) > DIVERGED_SPEED
+@hot(inline=True)
+def plant_step(state, act, plant, mu_default, patches, dt, sensor, publish=True):
+    """Advance ``state`` in place by ``dt``; write the sensor record at time t into ``sensor``.
+
+    ``publish=False`` skips the record's pure outputs that cost trigonometry (front toe
+    angles, beta, v) on steps where nobody reads them; every other slot is written."""
+    p = plant.p
+    cpsi = math.cos(state[s.PSI])
+    spsi = math.sin(state[s.PSI])
+    steer = steering(act, p)
+    load = loads(state, p)
+    fx_sum = 0.0
+    fy_sum = 0.0
+    mz = 0.0
+    for i in range(4):
+        fz = load.fz[i]
+        tyre = contact(state, i, steer, fz, cpsi, spsi, plant, mu_default, patches, dt, publish)
+        brake = brakes(state, act, i, fz, tyre, plant, dt)
+        publish_wheel(sensor, state, i, fz, tyre, brake, publish)
+        state[s.KAPPA + i] = tyre.kappa
+        state[s.ALPHA + i] = tyre.alpha
+        state[s.FY_PREV + i] = tyre.fy
+        state[s.SLIP_PREV + i] = brake.slip
+        state[s.ABS_MODE + i] = brake.mode
+        state[s.P_ABS + i] = brake.ceiling
+        state[s.P_WHEEL + i] = brake.pressure
+        state[s.PEAK_SLIP + i] = brake.peak_slip
+        state[s.PEAK_FZ + i] = brake.peak_fz
+        state[s.PEAK_MU + i] = brake.peak_mu
+        fx_sum += tyre.fx_body
+        fy_sum += tyre.fy_body
+        mz += tyre.mz
+    wheel = wheels(state, act, sensor, plant, dt)
+    acc = chassis(state, act, fx_sum, fy_sum, mz, p)
+    publish_chassis(sensor, state, act, steer.swa, acc, wheel, publish)
+    motion = integrate(state, acc, cpsi, spsi, p, dt)
+    state[s.OMEGA] = wheel.omega_fl
+    state[s.OMEGA + 1] = wheel.omega_fr
+    state[s.OMEGA + 2] = wheel.omega_rl
+    state[s.OMEGA + 3] = wheel.omega_rr
+    state[s.GEAR] = wheel.gear
+    state[s.X] = motion.x
+    state[s.Y] = motion.y
+    state[s.PSI] = motion.psi
+    state[s.VX] = motion.vx
+    state[s.VY] = motion.vy
+    state[s.R] = motion.r
+    state[s.PHI] = motion.phi
+    state[s.PHI_DOT] = motion.phi_dot
+    state[s.AX_LT] = motion.ax_lag
+    state[s.AY_LT] = motion.ay_lag
+    state[s.TIME] = motion.time

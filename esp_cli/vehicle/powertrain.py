@@ -27,10 +27,21 @@ holds the last value there anyway), and gear ratios with 0.0 past the top gear.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 from ..config.vehicle import MAX_GEARS, MAX_MAP_ROWS
 from ..jit import hot
 
 LIMIT_ACTIVE = 1e5  # N m: a torque limit below this is an active ESP limit
+
+
+class Drive(NamedTuple):
+    """Result of :func:`driveline`."""
+
+    axle_torque: float  # to the driven axle (both wheels together), N m
+    engine_inertia: float  # J_e i^2 reflected to the axle while locked, else 0, kg m^2
+    engine_torque: float  # net engine torque, N m
+    engine_speed: float  # rad/s
 
 
 def fixed_table(rows) -> tuple:
@@ -116,18 +127,18 @@ def driveline(
     engine_inertia: float,
     full_load,
     drag,
-):
-    """(axle torque N m, reflected engine inertia kg m^2, net engine torque N m, engine speed rad/s)."""
+) -> Drive:
+    """Axle torque, reflected engine inertia, net engine torque and engine speed (:class:`Drive`)."""
     ratio = gears[gear - 1] * final_drive
     omega_e = omega_axle * ratio
     if clutch < 0.5:
-        return 0.0, 0.0, 0.0, idle
+        return Drive(0.0, 0.0, 0.0, idle)
     locked = omega_e >= idle
     # one call site: each inlined copy of the maps' interpolation costs compile time
     t_e = engine_torque(throttle, omega_e if locked else idle, limit, full_load, drag, max_speed)
     if locked:
         t_axle = t_e * ratio * (efficiency if t_e > 0.0 else 1.0)
-        return t_axle, engine_inertia * ratio * ratio, t_e, omega_e
+        return Drive(t_axle, engine_inertia * ratio * ratio, t_e, omega_e)
     # slipping clutch at idle: drive torque only, no drag, no inertia coupling
     t_e = max(t_e, 0.0)
-    return t_e * ratio * efficiency, 0.0, t_e, idle
+    return Drive(t_e * ratio * efficiency, 0.0, t_e, idle)

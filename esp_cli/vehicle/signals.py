@@ -1,8 +1,13 @@
-"""Named slots of the plant's state, actuation and sensor vectors.
+"""Named slots of the plant's state vector, and the plant–ESP records re-exported.
 
 Compiled code indexes flat float64 arrays; these module constants name every slot so
 no code writes a bare index. Per-wheel groups hold four consecutive slots in the
 order FL, FR, RL, RR (``OMEGA + i``).
+
+The state layout is the plant's own. The actuation, sensor and controller-output
+records are the contract between the plant and the ESP: they are defined in the
+neutral :mod:`esp_cli.contract` (with their tables of slots, units and signs) and
+re-exported here, so the plant's users keep writing ``s.S_V``, ``s.P_ESP``.
 
 State (``N_STATE`` floats, SI units)
 
@@ -28,25 +33,58 @@ FY_PREV + i       tyre side force at the previous step           N
 PEAK_SLIP + i     ABS target: tyre peak slip (cached)            -
 PEAK_FZ/MU + i    load and friction the cached peak was found at N, -
 ================  =============================================  =========
-
-Actuation (``N_ACT`` floats): what a driver and a controller command.
-
-================  =============================================  =========
-SWA               steering-wheel angle (> 0 left)                rad
-THROTTLE          accelerator pedal, 0..1                        -
-P_DRIVER          driver's master-cylinder pressure              bar
-P_ESP + i         ESP pressure request per wheel                 bar
-TORQUE_LIMIT      engine-torque limit (net engine torque)        N m
-M_EXT             external yaw moment (``direct`` variant only)  N m
-CLUTCH            1 engaged, 0 neutral                           -
-================  =============================================  =========
-
-Sensor record (``N_SENSOR`` floats): everything the plant publishes each step.
-It contains DESIGN.md §6's record (v, a_x, a_y, r, beta, SWA, toe angles, wheel
-speeds, F_z, F_max, F_y) plus the chassis state for logging.
 """
 
 from __future__ import annotations
+
+from ..contract import (
+    CLUTCH,
+    M_EXT,
+    N_ACT,
+    N_CTRL_OUT,
+    N_SENSOR,
+    NO_TORQUE_LIMIT_NM,
+    O_ACTIVE,
+    O_BETA_DES,
+    O_M,
+    O_R_DES,
+    P_DRIVER,
+    P_ESP,
+    S_ABS,
+    S_AX,
+    S_AY,
+    S_BETA,
+    S_DELTA,
+    S_ENGINE_SPEED,
+    S_ENGINE_TORQUE,
+    S_FMAX,
+    S_FX,
+    S_FXMAX,
+    S_FY,
+    S_FZ,
+    S_GEAR,
+    S_M_EXT,
+    S_MU,
+    S_OMEGA,
+    S_P,
+    S_PHI,
+    S_PSI,
+    S_R,
+    S_SLIP,
+    S_SWA,
+    S_T,
+    S_TORQUE_LIMIT,
+    S_V,
+    S_VX,
+    S_VY,
+    S_X,
+    S_Y,
+    SENSOR_NAMES,
+    SWA,
+    THROTTLE,
+    TORQUE_LIMIT,
+    WHEELS,
+)
 
 # --- state ---------------------------------------------------------------
 X = 0
@@ -74,63 +112,76 @@ PEAK_FZ = 48  # ... and the load it was computed at (0: none yet)
 PEAK_MU = 52  # ... and the friction scaling it was computed at
 N_STATE = 56
 
-# --- actuation -----------------------------------------------------------
-SWA = 0
-THROTTLE = 1
-P_DRIVER = 2
-P_ESP = 3
-TORQUE_LIMIT = 7
-M_EXT = 8
-CLUTCH = 9
-N_ACT = 10
-
-# --- sensor record -------------------------------------------------------
-S_T = 0
-S_X = 1
-S_Y = 2
-S_PSI = 3
-S_VX = 4
-S_VY = 5
-S_V = 6  # speed over ground sqrt(vx^2 + vy^2), m/s
-S_AX = 7  # body-frame acceleration of the CoG, m/s^2
-S_AY = 8
-S_R = 9
-S_BETA = 10  # atan2(vy, vx), rad
-S_SWA = 11
-S_DELTA = 12  # toe angles FL, FR, RL, RR, rad
-S_OMEGA = 16
-S_FZ = 20
-S_FMAX = 24  # peak lateral force D_y per wheel (the ESP's F_max), N
-S_FX = 28  # tyre longitudinal force in the wheel frame, N
-S_FY = 32  # tyre lateral force in the wheel frame, N
-S_P = 36  # wheel brake pressures, bar
-S_ABS = 40  # 1 while the ABS limits that wheel's pressure
-S_SLIP = 44  # kinematic longitudinal slip per wheel (< 0 braking)
-S_PHI = 48
-S_ENGINE_TORQUE = 49  # net engine torque, N m
-S_ENGINE_SPEED = 50  # rad/s
-S_GEAR = 51
-S_TORQUE_LIMIT = 52
-S_M_EXT = 53
-S_MU = 54  # road friction under each wheel
-S_FXMAX = 58  # peak longitudinal force D_x per wheel, N
-N_SENSOR = 62
-
-WHEELS = ("fl", "fr", "rl", "rr")
-
-SENSOR_NAMES: tuple[str, ...] = (
-    ("t", "x", "y", "psi", "vx", "vy", "v", "ax", "ay", "yaw_rate", "beta", "delta_sw")
-    + tuple(f"delta_{w}" for w in WHEELS)
-    + tuple(f"omega_{w}" for w in WHEELS)
-    + tuple(f"fz_{w}" for w in WHEELS)
-    + tuple(f"fmax_{w}" for w in WHEELS)
-    + tuple(f"fx_{w}" for w in WHEELS)
-    + tuple(f"fy_{w}" for w in WHEELS)
-    + tuple(f"p_{w}_bar" for w in WHEELS)
-    + tuple(f"abs_{w}" for w in WHEELS)
-    + tuple(f"slip_{w}" for w in WHEELS)
-    + ("phi", "engine_torque", "engine_speed", "gear", "engine_torque_limit", "m_ext")
-    + tuple(f"mu_{w}" for w in WHEELS)
-    + tuple(f"fxmax_{w}" for w in WHEELS)
-)
-assert len(SENSOR_NAMES) == N_SENSOR
+# the plant's state slots, then the contract's records it re-exports
+__all__ = [
+    "X",
+    "Y",
+    "PSI",
+    "VX",
+    "VY",
+    "R",
+    "PHI",
+    "PHI_DOT",
+    "OMEGA",
+    "KAPPA",
+    "ALPHA",
+    "P_WHEEL",
+    "P_ABS",
+    "ABS_MODE",
+    "AX_LT",
+    "AY_LT",
+    "GEAR",
+    "TIME",
+    "SLIP_PREV",
+    "FY_PREV",
+    "PEAK_SLIP",
+    "PEAK_FZ",
+    "PEAK_MU",
+    "N_STATE",
+    "CLUTCH",
+    "M_EXT",
+    "NO_TORQUE_LIMIT_NM",
+    "N_ACT",
+    "N_CTRL_OUT",
+    "N_SENSOR",
+    "O_ACTIVE",
+    "O_BETA_DES",
+    "O_M",
+    "O_R_DES",
+    "P_DRIVER",
+    "P_ESP",
+    "SENSOR_NAMES",
+    "SWA",
+    "S_ABS",
+    "S_AX",
+    "S_AY",
+    "S_BETA",
+    "S_DELTA",
+    "S_ENGINE_SPEED",
+    "S_ENGINE_TORQUE",
+    "S_FMAX",
+    "S_FX",
+    "S_FXMAX",
+    "S_FY",
+    "S_FZ",
+    "S_GEAR",
+    "S_MU",
+    "S_M_EXT",
+    "S_OMEGA",
+    "S_P",
+    "S_PHI",
+    "S_PSI",
+    "S_R",
+    "S_SLIP",
+    "S_SWA",
+    "S_T",
+    "S_TORQUE_LIMIT",
+    "S_V",
+    "S_VX",
+    "S_VY",
+    "S_X",
+    "S_Y",
+    "THROTTLE",
+    "TORQUE_LIMIT",
+    "WHEELS",
+]

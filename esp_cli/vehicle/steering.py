@@ -7,31 +7,31 @@ inner wheel more than the outer one:
     tan delta_L = l tan delta / (l - k_A (T_F / 2) tan delta)
     tan delta_R = l tan delta / (l + k_A (T_F / 2) tan delta)
 
-For k_A = 1 this satisfies cot delta_R - cot delta_L = T_F / l exactly (full
-Ackermann); it is odd in delta, so delta_L(-delta) = -delta_R(delta) and a mirrored
-input steers mirrored. Rear toe is zero. Angles in rad, lengths in m.
+so cot delta_R - cot delta_L = k_A T_F / l (full Ackermann for k_A = 1); it is odd in
+delta, so delta_L(-delta) = -delta_R(delta) and a mirrored input steers mirrored. Rear
+toe is zero. Angles in rad, lengths in m. The plant works with the tangents (its toe
+rotation needs cos and sin, 1/sqrt(1 + tan^2) and tan/sqrt(1 + tan^2), not the angle);
+the angle atan(tan delta) is only published.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 from ..jit import hot
 
 
+class ToeTangents(NamedTuple):
+    """Result of :func:`toe_tangents`."""
+
+    left: float  # tan delta_FL
+    right: float  # tan delta_FR
+
+
 @hot
-def toe_tangents(swa: float, ratio: float, ackermann: float, wheelbase: float, track_front: float):
+def toe_tangents(swa: float, ratio: float, ackermann: float, wheelbase: float, track_front: float) -> ToeTangents:
     """(tan delta_FL, tan delta_FR) for a steering-wheel angle ``swa`` in rad."""
     t = math.tan(swa / ratio)
     half = 0.5 * ackermann * track_front * t
-    return wheelbase * t / (wheelbase - half), wheelbase * t / (wheelbase + half)
-
-
-@hot
-def toe_angles(swa: float, ratio: float, ackermann: float, wheelbase: float, track_front: float):
-    """(delta_FL, delta_FR) in rad for a steering-wheel angle ``swa`` in rad."""
-    t = math.tan(swa / ratio)
-    if t == 0.0:
-        return 0.0, 0.0
-    half = 0.5 * ackermann * track_front * t
-    return math.atan(wheelbase * t / (wheelbase - half)), math.atan(wheelbase * t / (wheelbase + half))
+    return ToeTangents(wheelbase * t / (wheelbase - half), wheelbase * t / (wheelbase + half))

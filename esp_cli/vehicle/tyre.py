@@ -145,6 +145,17 @@ class MFTyre(NamedTuple):
 _COEFF_NAMES = MFTyre._fields[3 + len(SCALING_NAMES) - 1 :]
 
 
+class TyreForces(NamedTuple):
+    """Result of :func:`mf_forces`."""
+
+    fx: float  # longitudinal force, wheel frame, N
+    fy: float  # lateral force, wheel frame, N
+    dx: float  # peak longitudinal force D_x, N
+    dy: float  # peak lateral force D_y, N
+    kappa_lin: float  # D_x / K_xk: the slip at which the linear force would reach the peak
+    alpha_lin: float  # D_y / K_ya, rad
+
+
 def load_tyre(path: Path, inflation_pressure_bar: float, scaling: dict[str, float]) -> MFTyre:
     """Build :class:`MFTyre` from a property file, a pressure and scaling overrides."""
     from ..errors import InputError
@@ -206,12 +217,14 @@ def ellipse_clamp(fx: float, fy: float, dx: float, dy: float):
 
 
 @hot(inline=True)
-def mf_forces(t: MFTyre, fz: float, kappa: float, alpha: float, lam_mu: float, side: float, clamp: bool = True):
-    """(fx, fy, D_x, D_y, D_x / K_xk, D_y / K_ya): forces, peak factors and the slips at
-    which the linear force would reach the peak; see module doc. ``clamp=False`` leaves the
-    friction-ellipse bound to a caller that applies it after adding forces of its own."""
+def mf_forces(
+    t: MFTyre, fz: float, kappa: float, alpha: float, lam_mu: float, side: float, clamp: bool = True
+) -> TyreForces:
+    """Forces, peak factors and the slips at which the linear force would reach the peak
+    (:class:`TyreForces`); see module doc. ``clamp=False`` leaves the friction-ellipse bound
+    to a caller that applies it after adding forces of its own."""
     if fz <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        return TyreForces(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     a = side * alpha  # mirror a right-hand tyre into the left-hand coefficients
     dfz = (fz - t.FZ0) / t.FZ0
     dpi = t.DPI
@@ -266,7 +279,7 @@ def mf_forces(t: MFTyre, fz: float, kappa: float, alpha: float, lam_mu: float, s
     fy = gyk * fy0 + svyk
     if clamp:
         fx, fy = ellipse_clamp(fx, fy, dx, dy)
-    return fx, side * fy, dx, dy, dx / (abs(kxk) + _EPS), dy / (abs(kya) + _EPS)
+    return TyreForces(fx, side * fy, dx, dy, dx / (abs(kxk) + _EPS), dy / (abs(kya) + _EPS))
 
 
 @hot

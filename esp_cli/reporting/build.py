@@ -38,7 +38,7 @@ import pandas as pd
 
 from .. import __version__, store
 from ..errors import InputError
-from ..kpi import KPI_COLUMNS, VARIANT_ORDER, header, variant_rank
+from ..kpi import VARIANT_ORDER, header, variant_rank
 from . import compare
 from .compare import Group, Summary
 
@@ -188,7 +188,7 @@ def _representative(group: Group) -> tuple[pd.DataFrame, str]:
     main, direction = _one_direction(main)
     if direction:
         notes.append(f"{direction}-hand runs")
-    if group.kind == "sine_with_dwell":
+    if group.comparison == "sine_with_dwell":
         main = main.sort_values("amplitude_deg", kind="stable").groupby("variant", sort=False).tail(1)
         notes.append("each variant's largest amplitude")
     main = main.drop_duplicates("variant", keep="first")
@@ -307,7 +307,7 @@ def _summary_rows(summary: Summary, link: str | None, with_group: bool) -> str:
             f'<tr class="group"><th colspan="{len(summary.columns) + 3}">{title}'
             f'<span class="note"> · {_e(what)}</span></th></tr>'
         )
-    counted = "series" if g.kind == "sine_with_dwell" else "runs"  # a series: one direction at one point
+    counted = "series" if g.comparison == "sine_with_dwell" else "runs"  # a series: one direction at one point
     rows.append(f'<tr><th class="name">variant</th><th>{counted}</th>{heads}<th>best</th></tr>')
     for variant in summary.table.index:
         cells = "".join(_cell(summary, variant, c, spread) for c in summary.columns)
@@ -327,7 +327,7 @@ def _group_kind(g: Group) -> str:
         parts.append(
             f"Monte Carlo, {int((g.main['sample_key'] >= 0).sum() and g.main['sample_key'].nunique())} samples"
         )
-    if g.kind == "sine_with_dwell":
+    if g.comparison == "sine_with_dwell":
         parts.append("per series: direction × point")
     return ", ".join(parts)
 
@@ -341,9 +341,7 @@ def _swatch(variant: str) -> str:
 
 def _kpi_table(g: Group) -> str:
     runs = g.runs
-    metrics: list[str] = []
-    for kind in dict.fromkeys(runs["maneuver_type"]):
-        metrics += [m for m in KPI_COLUMNS.get(kind, ()) if m not in metrics]
+    metrics = g.kpi_columns  # as the maneuver types named them when the runs were stored
     params = [p for p in g.swept]
     head = ["variant", *(["sample"] if g.monte_carlo else []), "direction", "amplitude_deg", "status", *metrics]
     cells_head = (
@@ -503,7 +501,7 @@ def build_report(
             ("run", {"store_dir": str(store_dir), "runs": shown, "title": title, "note": note, "path": str(run_png)})
         )
         images.append(run_png)
-        if g.kind == "sine_with_dwell":
+        if g.comparison == "sine_with_dwell":
             swd_runs = (
                 g.main if not (g.swept or g.monte_carlo) else g.main.loc[g.main.index.isin(_point_runs(g, shown))]
             )

@@ -63,7 +63,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..kpi import BETA_STABLE_DEG, LANE_CHANGE_TYPES, VARIANT_ORDER, variant_rank
+from ..kpi import BETA_STABLE_DEG, VARIANT_ORDER, variant_rank
 
 STARTING_POINT = "duisburg"  # the report's starting point (DESIGN §4.3)
 SWD_LIMIT_1000 = 0.35  # FMVSS 126 S5.2.1: r(COS + 1.00 s) <= 35 % of r_peak
@@ -127,6 +127,10 @@ def _leaves(config_json: str) -> dict[str, float]:
     for root in ("maneuver", "esp"):
         if isinstance(config.get(root), dict):
             _flatten(root, config[root], out)
+    out["_name"] = config.get("maneuver_name") if isinstance(config.get("maneuver_name"), str) else None
+    out["_comparison"] = config.get("comparison") if config.get("comparison") in COMPARISONS else None
+    kpis = config.get("kpi_columns")
+    out["_kpi"] = tuple(k for k in kpis if isinstance(k, str)) if isinstance(kpis, list) else None
     out["_position"] = (
         float(config.get("suite_position", math.nan))
         if isinstance(config.get("suite_position"), int | float)
@@ -137,12 +141,28 @@ def _leaves(config_json: str) -> dict[str, float]:
     return out
 
 
+COMPARISONS = ("lane_change", "sine_with_dwell", "other")
+
+
+def _comparison_of(row: pd.Series) -> str:
+    """How to compare a run of a store written before runs named it (their maneuver type's
+    ``comparison``): from the metrics it has."""
+    if row["maneuver_type"] == "sine_with_dwell":
+        return "sine_with_dwell"
+    return "lane_change" if pd.notna(row.get("cone_hits")) else "other"
+
+
 def prepare(runs: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(runs with ``base``, ``position`` and ``sample_key`` columns, the runs' numeric config
     leaves as a frame on the same index)."""
     runs = runs.reset_index(drop=True).copy()
     leaves = pd.DataFrame([_leaves(c) for c in runs["config_json"]], index=runs.index)
     names = leaves.pop("_name") if "_name" in leaves else pd.Series(None, index=runs.index, dtype=object)
+    runs["comparison"] = [
+        c if isinstance(c, str) else _comparison_of(r) for c, (_, r) in zip(leaves.pop("_comparison"), runs.iterrows(),
+                                                                            strict=True)
+    ]
+    runs["kpi_columns"] = leaves.pop("_kpi")
     runs["base"] = [n if isinstance(n, str) else base_name(m) for n, m in zip(names, runs["maneuver"], strict=True)]
     runs["position"] = leaves.pop("_position") if "_position" in leaves else math.nan
     runs["sample_key"] = runs["sample"].astype("Float64").fillna(-1).astype(float)
@@ -203,6 +223,25 @@ class Group:
         return self.runs[self.runs["maneuver_type"] == self.kind]
 
     @property
+    def comparison(self) -> str:
+        """lane_change, sine_with_dwell or other: as the maneuver type stored it with its runs."""
+        return str(self.main["comparison"].iloc[0]) if len(self.main) else "other"
+
+    @property
+    def kpi_columns(self) -> list[str]:
+        """The KPI columns the runs' maneuver types named (in order); for a store written before
+        runs named them, every metric column some run of the group has."""
+        named: list[str] = []
+        for columns in self.runs["kpi_columns"]:
+            if isinstance(columns, tuple):
+                named += [c for c in columns if c not in named and c in self.runs]
+        if named:
+            return named
+        from ..store import METRIC_COLUMNS
+
+        return [c for c in METRIC_COLUMNS if c in self.runs and self.runs[c].notna().any()]
+
+    @property
     def monte_carlo(self) -> bool:
         return bool((self.runs["sample_key"] >= 0).any())
 
@@ -240,7 +279,7 @@ def groups(runs: pd.DataFrame) -> list[Group]:
 def run_values(group: Group) -> pd.DataFrame:
     """Per main run of the group: the comparison figures of one run, plus its pairing key."""
     main = group.main
-    lane = group.kind in LANE_CHANGE_TYPES
+    lane = group.comparison == "lane_change"
     beta = stable_beta_deg(main) if lane else main["max_abs_beta_deg"].astype(float)
     ok = main["status"] == "ok"
     stable = is_stable(main)
@@ -371,17 +410,13 @@ RANKING = (
 )
 
 
-def columns_for(kind: str) -> tuple[Column, ...]:
-    if kind in LANE_CHANGE_TYPES:
-        return LANE_COLUMNS
-    if kind == "sine_with_dwell":
-        return SWD_COLUMNS
-    return OTHER_COLUMNS
+def columns_for(comparison: str) -> tuple[Column, ...]:
+    return {"lane_change": LANE_COLUMNS, "sine_with_dwell": SWD_COLUMNS}.get(comparison, OTHER_COLUMNS)
 
 
 def values_for(group: Group) -> pd.DataFrame:
     """Per-run (or, for the sine with dwell, per-series) comparison figures with 'variant' and 'point'."""
-    return series_values(group) if group.kind == "sine_with_dwell" else run_values(group)
+    return series_values(group) if group.comparison == "sine_with_dwell" else run_values(group)
 
 
 @dataclass
@@ -406,7 +441,7 @@ def summarise(group: Group, baseline: str) -> Summary:
     """Per variant of ``group``: each comparison column's median (or share), its range, its
     paired delta against ``baseline`` and against the starting point, and the best variant."""
     values = values_for(group)
-    columns = columns_for(group.kind)
+    columns = columns_for(group.comparison)
     rows = {}
     base = _reference(values, baseline)
     start = _reference(values, STARTING_POINT)
@@ -485,7 +520,7 @@ def stable_beta_deg(runs: pd.DataFrame) -> pd.Series:
 def is_stable(runs: pd.DataFrame) -> pd.Series:
     """Per run: not spun and, in a lane change, |β| < 5° (:func:`stable_beta_deg`); else status ok."""
     ok = runs["status"] == "ok"
-    lane = runs["maneuver_type"].isin(LANE_CHANGE_TYPES)
+    lane = runs["comparison"] == "lane_change" if "comparison" in runs else runs["cone_hits"].notna()
     return ok & (~lane | (stable_beta_deg(runs) < BETA_STABLE_DEG))
 
 

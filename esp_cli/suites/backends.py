@@ -1,6 +1,6 @@
 """Where a suite's specifications run: in this process, in worker processes, or on Dask.
 
-Every path calls the same worker, :func:`esp_cli.runner.execute_rows`, on one
+Every path calls the same worker, :func:`esp_cli.suites.command.execute_rows`, on one
 specification at a time; it writes its own runs to the store atomically (a temporary
 file renamed into place), so the store is the same whichever path ran it, and a suite
 stopped at any moment (Ctrl-C, kill -9, a lost worker) leaves only whole runs: the next
@@ -26,7 +26,7 @@ import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
-from .errors import InputError
+from ..errors import InputError
 
 FAILED_STATUSES = ("failed", "diverged")
 

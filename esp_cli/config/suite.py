@@ -1,4 +1,7 @@
-"""Monte Carlo over parameters: a suite's ``monte_carlo`` section.
+"""Schemas of suite files: the product of maneuvers, vehicles, variants and grids, and the Monte
+Carlo parameter distributions over any numeric field of the vehicle or the maneuver.
+
+Monte Carlo over parameters: a suite's ``monte_carlo`` section.
 
 .. code-block:: yaml
 
@@ -35,11 +38,12 @@ import types
 import typing
 from typing import Any, Literal
 
-import numpy as np
 from pydantic import BaseModel, Field, model_validator
 
-from .base import Strict, Text
+from .base import QList, Strict, Text
+from .maneuver import Maneuver
 from .units import parse_quantity
+from .vehicle import Vehicle
 
 ROOTS = ("vehicle", "maneuver")
 
@@ -126,9 +130,6 @@ def field_unit(schema: type[BaseModel], path: list[str]) -> str:
 
 
 def _schema_path(parameter: str) -> tuple[type[BaseModel], list[str]]:
-    from .maneuver import Maneuver  # the schemas import this module
-    from .vehicle import Vehicle
-
     root, rest = parameter.split(".", 1)
     return {"vehicle": Vehicle, "maneuver": Maneuver}[root], rest.split(".")
 
@@ -147,54 +148,25 @@ def check(d: Distribution) -> None:
         raise ValueError("std must not be negative")
 
 
-def draw(mc: MonteCarlo) -> np.ndarray:
-    """The (samples, parameters) matrix of draws: values in SI, or factors."""
-    rng = np.random.default_rng(mc.seed)
-    columns = []
-    for d in mc.parameters:
-        unit = d.unit
-        if d.distribution == "uniform":
-            columns.append(rng.uniform(parse_quantity(d.low, unit), parse_quantity(d.high, unit), mc.samples))
-        else:
-            values = rng.normal(parse_quantity(d.mean, unit), parse_quantity(d.std, unit), mc.samples)
-            if d.clip is not None:
-                values = np.clip(values, parse_quantity(d.clip[0], unit), parse_quantity(d.clip[1], unit))
-            columns.append(values)
-    return np.column_stack(columns)
+class Suite(Strict):
+    """A suite file: the product of maneuvers, vehicles, variants and optional grids."""
 
+    name: Text
+    description: Text = ""
+    maneuvers: list[Text] = Field(min_length=1)
+    vehicles: list[Text] = Field(min_length=1)
+    variants: list[Text] = Field(default_factory=lambda: ["none"], min_length=1)
+    mu: QList("1") | None = None
+    speed: QList("m/s") | None = None
+    preview: QList("s") | None = None
+    m_lim: QList("N m") | None = None  # ESP torque weight, overrides the vehicles' esp.m_lim
+    m_th: QList("N m") | None = None  # ESP activation threshold, overrides esp.m_th
+    monte_carlo: MonteCarlo | None = None  # parameter distributions (above)
 
-def _get(obj: Any, path: list[str]) -> Any:
-    for name in path:
-        if obj is None:
-            return None
-        obj = getattr(obj, name)
-    return obj
-
-
-def _set(data: dict, path: list[str], value: float) -> None:
-    for name in path[:-1]:
-        data = data[name]
-    data[path[-1]] = value
-
-
-def apply(obj: BaseModel, assignments: list[tuple[str, str, float]]) -> tuple[BaseModel, dict[str, float]]:
-    """``obj`` with each (parameter path below the root, mode, draw) applied, validated again
-    by its schema; returns it and the values set. A path whose section ``obj`` does not have
-    is left out. Raises pydantic's ValidationError for a value the schema refuses."""
-    data = None
-    applied: dict[str, float] = {}
-    for path_text, mode, value in assignments:
-        path = path_text.split(".")
-        if _get(obj, path[:-1]) is None:
-            continue  # this maneuver has no such section
-        nominal = _get(obj, path)
-        if mode == "factor":
-            if nominal is None:
-                continue
-            value = float(nominal) * value
-        data = data if data is not None else obj.model_dump()
-        _set(data, path, float(value))
-        applied[path_text] = float(value)
-    if data is None:
-        return obj, applied
-    return type(obj).model_validate(data), applied
+    @model_validator(mode="after")
+    def _grid(self) -> Suite:
+        for name in ("mu", "speed", "preview", "m_lim", "m_th"):
+            values = getattr(self, name)
+            if values is not None and any(v <= 0 for v in values):
+                raise ValueError(f"{name}: every grid value must be positive")
+        return self

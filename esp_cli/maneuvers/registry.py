@@ -1,0 +1,85 @@
+"""The registry of maneuver types: each type is one module of :mod:`esp_cli.maneuvers.types`
+(or a module of the user's) that builds what drives the plant, orchestrates its runs (a series
+such as the sine with dwell after its slowly increasing steer), computes its metrics and names
+its KPI columns. The runner, the store's rows and the terminal's KPI table ask the registry;
+adding a type is adding a file that calls :func:`register` (the built-in modules are found by
+walking the package, so a new file there needs no edit elsewhere).
+
+A type is a :class:`ManeuverType`:
+
+===================  ======================================================================
+member               what it is
+===================  ======================================================================
+``names``            the maneuver-file ``type`` values it handles
+``kpi_columns``      per name, the runs-row metrics its KPI tables show, in order
+``comparison``       how the report compares variants on it: ``lane_change`` (stable inside
+                     the course, cone lines), ``sine_with_dwell`` (per series, FMVSS 126
+                     margins) or ``other`` (not spun, |β|, pressure)
+``execute(ctx)``     all runs of one specification, through ``ctx.single(setup, details,
+                     compute)`` (:class:`esp_cli.suites.execute.Context`), in order
+``extent(ctx)``      optional: (x range, y range) in m the road's patches must touch
+===================  ======================================================================
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from ..config import maneuver as maneuver_schema
+
+
+@dataclass(frozen=True)
+class ManeuverType:
+    names: tuple[str, ...]
+    execute: Callable  # (Context) -> list[RunResult]
+    kpi_columns: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    comparison: str = "other"
+    extent: Callable | None = None  # (Context) -> ((x0, x1), (y0, y1)) or None
+
+
+_TYPES: dict[str, ManeuverType] = {}
+_LOADED = False
+
+
+def register(kind: ManeuverType) -> ManeuverType:
+    """Add a maneuver type (a later registration of a name replaces the earlier one); its names
+    become valid ``type`` values of maneuver files."""
+    for name in kind.names:
+        _TYPES[name] = kind
+        maneuver_schema.register_type_name(name)
+    return kind
+
+
+def _load_built_ins() -> None:
+    global _LOADED
+    if _LOADED:
+        return
+    _LOADED = True
+    from . import types
+
+    for info in pkgutil.iter_modules(types.__path__):
+        importlib.import_module(f"{types.__name__}.{info.name}")
+
+
+def get(name: str) -> ManeuverType:
+    """The type registered for ``name``; KeyError naming the known ones."""
+    _load_built_ins()
+    try:
+        return _TYPES[name]
+    except KeyError:
+        raise KeyError(f"no maneuver type {name!r}; known: {', '.join(sorted(_TYPES))}") from None
+
+
+def names() -> list[str]:
+    _load_built_ins()
+    return sorted(_TYPES)
+
+
+def kpi_columns(name: str) -> tuple[str, ...]:
+    """The KPI columns of a type name (empty for an unknown one)."""
+    _load_built_ins()
+    kind = _TYPES.get(name)
+    return kind.kpi_columns.get(name, ()) if kind else ()

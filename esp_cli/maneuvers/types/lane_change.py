@@ -1,0 +1,115 @@
+"""ISO 3888-1 double lane change, ISO 3888-2 obstacle avoidance and the GB/T 30677 low-μ lane
+change (STANDARDS.md §2): the preview driver follows the course's centre line through cone gates
+computed from the vehicle's width (:mod:`esp_cli.maneuvers.courses`).
+
+Setup: straight running from ``course.run_up`` m before the first gate, the run lasting until
+150 m and 2 s past the last gate (to see the car settle, or not). ISO 3888-1 holds the speed;
+ISO 3888-2 and the low-μ course release the throttle at the entry.
+
+Metrics: cone lines hit (gate boundaries a body corner crossed, each gate × side once), max |β|
+over the run and inside the course, lateral deviation from the centre line in the course, exit
+speed, the course passed (no cone line hit and not spun); annotations for the report: where each
+hit boundary was crossed.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ... import metrics
+from ...simulate import STEER_PATH
+from .. import courses
+from ..registry import ManeuverType, register
+from ..setup import base, speed_mode
+
+NAMES = ("iso3888_1", "iso3888_2", "iso3888_1_low_mu")
+KPI_COLUMNS = {
+    "iso3888_1": (
+        "cone_hits",
+        "max_abs_beta_course_deg",
+        "max_abs_beta_deg",
+        "max_brake_pressure_bar",
+        "abs_active_s",
+        "stabilisation_time_s",
+        "swa_travel_deg",
+        "exit_speed_mps",
+    ),
+    "iso3888_2": (
+        "cone_hits",
+        "max_abs_beta_deg",
+        "max_abs_yaw_rate_degps",
+        "max_lateral_deviation_m",
+        "exit_speed_mps",
+    ),
+    "iso3888_1_low_mu": ("cone_hits", "max_abs_beta_deg", "max_lateral_deviation_m", "exit_speed_mps"),
+}
+
+
+def course(m, width: float) -> courses.Course:
+    """The maneuver's cone course for a vehicle of ``width`` m (validated against the road)."""
+    if m.type == "iso3888_1":
+        layout = courses.iso3888_1(width, exit_length=m.course.exit_length, offset=m.course.offset)
+    elif m.type == "iso3888_2":
+        layout = courses.iso3888_2(width)
+    else:
+        layout = courses.iso3888_1_low_mu(width)
+    courses.validate_course(layout, m.course.road_width)
+    return layout
+
+
+def setup(m, vehicle, plant):
+    layout = course(m, vehicle.geometry.width)
+    run_up = m.course.run_up
+    duration = m.duration or (run_up + layout.length + 150.0) / m.speed + 2.0
+    result = base(plant, m, duration, x0=-run_up)
+    x = np.arange(-run_up - 20.0, layout.length + 200.0, 0.25)
+    result.path_x, result.path_y = x, layout.centre_line(x)
+    result.steer_mode = STEER_PATH
+    speed_mode(result, m, "hold" if m.type == "iso3888_1" else "coast", run_up / m.speed)
+    result.heading = layout.heading
+    result.extra = {"course": layout}
+    return result
+
+
+def execute(ctx):
+    m, vehicle = ctx.maneuver, ctx.vehicle
+    run = setup(m, vehicle, ctx.plant)
+    layout = run.extra.pop("course")
+    body = vehicle.geometry
+    ahead = 0.5 * (body.cg_to_front_axle - body.cg_to_rear_axle)  # body centre at mid-wheelbase (estimate)
+
+    def compute(ts, status):
+        out = metrics.lane_change_metrics(ts, layout.gates, layout.centre_line, body.length, body.width, ahead)
+        out["course_passed"] = bool(out["cone_hits"] == 0 and status == "ok")
+        x = ts["x"].to_numpy()
+        inside = (x >= 0.0) & (x <= layout.length) & (ts["v"].to_numpy() > 2.0)
+        beta = np.abs(ts["beta"].to_numpy()[inside])
+        out["max_abs_beta_course_deg"] = math.degrees(float(beta.max())) if beta.size else None
+        spans = metrics.cone_hit_spans(ts, layout.gates, body.length, body.width, ahead)
+        out["annotations"] = {"cone_hits": [[section, side, x0, x1] for section, side, x0, x1 in spans]}
+        return out
+
+    gates = [[g.x_start, g.x_end, g.y_min, g.y_max] for g in layout.gates]
+    return [ctx.single(run, {"course": layout.name, "gates": gates}, compute)]
+
+
+def extent(spec, vehicle):
+    """The ground the course covers (m): the patches must touch it. A layout that does not fit
+    the road is refused here, naming the field."""
+    from ...errors import InputError
+
+    m = spec.maneuver
+    try:
+        layout = course(m, vehicle.geometry.width)
+    except ValueError as exc:
+        field_name = "course.road_width" if m.course.road_width is not None else "course"
+        raise InputError(
+            spec.maneuver_file, field_name, f"for {vehicle.name} (width {vehicle.geometry.width:.3f} m): {exc}"
+        ) from None
+    y_range = (min(g.y_min for g in layout.gates) - 5.0, max(g.y_max for g in layout.gates) + 5.0)
+    return (-m.course.run_up, layout.length + 40.0), y_range
+
+
+register(ManeuverType(NAMES, execute, KPI_COLUMNS, comparison="lane_change", extent=extent))

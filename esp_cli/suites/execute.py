@@ -1,0 +1,434 @@
+"""Execution of one specification: its cars, controller and table prepared once, then its maneuver
+type (:mod:`esp_cli.maneuvers.registry`) runs it through :meth:`Context.single`, which simulates
+one run (unless stored), computes its metrics and writes it to the store atomically.
+
+Per specification, once: the simulated car (a Monte Carlo sample's), the nominal car the ESP is
+calibrated on, the vehicle fingerprint and the desired-value table's digest for the run ids, and
+the controller's parameters (stored in each run's ``config_json`` exactly as used).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .. import __version__, metrics, store
+from ..characteristics import single_track
+from ..constants import NO_TORQUE_LIMIT_NM, PLANT_STEP_S
+from ..driver.path import DriverParams
+from ..errors import InputError
+from ..esp.controller import N_CTRL_OUT, O_ACTIVE, O_BETA_DES, O_M, O_R_DES, VARIANT_IDS, ControllerParams, new_state
+from ..esp.reference import single_track_reference_series
+from ..maneuvers import registry
+from ..maneuvers.setup import Setup
+from ..simulate import STATUS_OK, STEER_PATH, EspLoop, no_esp, run_loop
+from ..vehicle import signals as s
+from . import vehicles
+from .ids import run_id
+from .spec import RunSpec
+
+STABLE_BETA = math.radians(2.0)  # rad: the band of the stabilisation time
+STABLE_YAW_ERROR = math.radians(3.0)  # rad/s
+
+
+@dataclass
+class RunResult:
+    row: dict
+    timeseries: pd.DataFrame
+    skipped: bool = False
+
+
+@dataclass
+class Context:
+    """One specification, prepared once (module docstring); maneuver types run it through
+    :meth:`single`."""
+
+    spec: RunSpec
+    vehicle: object  # the simulated car (config.vehicle.Vehicle)
+    plant: object  # its compiled plant
+    esp_vehicle: object  # the car the ESP is calibrated on (the nominal one)
+    esp_plant: object
+    store_dir: Path | None
+    force: bool
+    vehicle_print: dict
+    table_digest: str | None
+    controller: EspLoop | None = None  # parameters and tables; records allocated per run
+    esp_record: dict | None = None  # the controller's parameters as stored
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def maneuver(self):
+        return self.spec.maneuver
+
+    def single(self, setup: Setup, details: dict, compute) -> RunResult:
+        """Simulate one run (unless stored), compute metrics with ``compute(ts, status)``, store it.
+
+        ``details`` are the run's own figures (amplitude, direction, series name ...): all but
+        ``series`` enter its id. ``compute`` returns metrics (runs-row columns) and optionally
+        ``annotations`` for the report (stored in ``config_json``, not as metrics)."""
+        spec = self.spec
+        run = run_id(spec, {k: v for k, v in details.items() if k != "series"}, self.vehicle_print, self.table_digest)
+        if self.store_dir is not None and not self.force and store.has_run(self.store_dir, run):
+            try:
+                stored = store.read_run(self.store_dir, run)
+            except InputError:  # unreadable (a power cut without ESP_STORE_SYNC): run it again
+                stored = {"status": "failed"}
+            if stored["status"] != "failed":  # a failed run is tried again
+                _refresh_plan_keys(self.store_dir, stored, spec)
+                return RunResult(stored, pd.DataFrame(), skipped=True)
+        driver = driver_params(spec, self.vehicle, self.plant)
+        out_every = max(1, int(round(1.0 / (spec.maneuver.metrics.output_rate * PLANT_STEP_S))))
+        config = {
+            "maneuver": spec.maneuver.model_dump(mode="json"),
+            "driver": driver._asdict(),
+            "details": {k: v for k, v in details.items() if not isinstance(v, np.ndarray)},
+            "plant_step_s": PLANT_STEP_S,
+            "esp": self.esp_record,
+            "kpi_columns": list(registry.kpi_columns(spec.maneuver.type)),
+            "comparison": registry.get(spec.maneuver.type).comparison,
+        }
+        if spec.sample is not None:
+            config["monte_carlo"] = {"sample": spec.sample, "vehicle": dict(spec.vehicle_overrides)}
+        config.update(plan_keys(spec))
+        rows = (setup.actuation.shape[0] + out_every - 1) // out_every
+        esp = (
+            no_esp(rows)
+            if self.controller is None
+            else self.controller._replace(
+                state=new_state(), records=np.full((rows, N_CTRL_OUT), np.nan), work=np.zeros((6, 4))
+            )
+        )
+        try:
+            records, code, esp_records = simulate_setup(
+                self.plant, setup, spec.maneuver.road.mu, driver, out_every, esp
+            )
+            ts = to_timeseries(records, run, esp_records)
+            status = run_status(code, ts, setup)
+            row = _row(spec, self.vehicle, run, status, details, config)
+            row.update(metrics.general_metrics(ts))
+            v_ch = esp.params.v_ch if esp.every > 0 else characteristic_speed(self.esp_vehicle, self.esp_plant)
+            # judged against the nominal car's reference, for every variant alike
+            row.update(esp_metrics(ts, self.esp_vehicle, self.esp_plant, v_ch))
+            computed = compute(ts, status)
+            annotations = computed.pop("annotations", None)
+            if annotations:
+                config["annotations"] = annotations
+                row["config_json"] = json.dumps(config, sort_keys=True, default=float)
+            row.update(computed)
+        except (ArithmeticError, ValueError, IndexError) as exc:  # a run that cannot be evaluated
+            ts = to_timeseries(np.zeros((0, s.N_SENSOR)), run)
+            row = _row(spec, self.vehicle, run, "failed", details, config | {"error": str(exc)})
+        if self.store_dir is not None:
+            store.write_run(self.store_dir, row, ts)
+        return RunResult(row, ts)
+
+
+# --------------------------------------------------------------------------- preparing a spec
+
+
+def table_digest(spec: RunSpec) -> str | None:
+    """sha256 of the desired-value table the redesigned ESP reads (calibrated first if missing),
+    so that a recalibration is a new run, not a stale one; None for the other variants."""
+    if spec.variant != "redesigned":
+        return None
+    from ..calibrate import ensure_table, table_file
+
+    vehicle, _ = vehicles.controller_vehicle(spec.vehicle_file, ())
+    ensure_table(spec.vehicle_file, vehicle)
+    return vehicles.file_digest(table_file(spec.vehicle_file, vehicle))
+
+
+def prepare(spec: RunSpec, store_dir: Path | None, force: bool = False) -> Context:
+    """Everything a specification's runs share, computed once."""
+    vehicle, plant = vehicles.vehicle_for(spec.vehicle_file, spec.vehicle_overrides)
+    esp_vehicle, esp_plant = vehicles.controller_vehicle(spec.vehicle_file, spec.vehicle_overrides)
+    fingerprint = vehicles.fingerprint(spec.vehicle_file, spec.vehicle_overrides)
+    vehicle_print = vehicles.without_esp(fingerprint) if spec.variant == "none" else fingerprint
+    ctx = Context(spec, vehicle, plant, esp_vehicle, esp_plant, store_dir, force, vehicle_print, table_digest(spec))
+    if spec.variant != "none":
+        ctx.controller, ctx.esp_record = build_controller(spec, esp_vehicle, esp_plant)
+    return ctx
+
+
+def execute(spec: RunSpec, store_dir: Path | None, force: bool = False) -> list[RunResult]:
+    """All runs of one spec (a series gives several), in order."""
+    return registry.get(spec.maneuver.type).execute(prepare(spec, store_dir, force))
+
+
+def validate_spec(spec: RunSpec) -> None:
+    """Checks that need the vehicle: the type's own (the cone layout fits the road) and that every
+    road patch touches the ground the maneuver covers."""
+    m, where = spec.maneuver, spec.maneuver_file
+    vehicle, _ = vehicles.vehicle_for(spec.vehicle_file, spec.vehicle_overrides)
+    kind = registry.get(m.type)
+    extent = kind.extent(spec, vehicle) if kind.extent is not None else None
+    x_range, y_range = extent or ((0.0, m.speed * (m.duration or 30.0)), (-10.0, 10.0))
+    for k, p in enumerate(m.road.patches):
+        if p.x[1] <= x_range[0] or p.x[0] >= x_range[1] or p.y[1] <= y_range[0] or p.y[0] >= y_range[1]:
+            raise InputError(
+                where,
+                f"road.patches[{k}]",
+                f"the patch x {p.x[0]:g}..{p.x[1]:g} m, y {p.y[0]:g}..{p.y[1]:g} m lies outside the course "
+                f"(x {x_range[0]:g}..{x_range[1]:g} m, y {y_range[0]:g}..{y_range[1]:g} m)",
+            )
+
+
+# --------------------------------------------------------------------------- driver and controller
+
+
+def driver_params(spec: RunSpec, vehicle, plant) -> DriverParams:
+    pf = spec.maneuver.driver.path_follower
+    st = single_track(vehicle, plant)
+    max_steer = pf.max_steer if pf and pf.max_steer is not None else vehicle.steering.max_steering_wheel_angle
+    return DriverParams(
+        preview_time=pf.preview if pf else 1.0,
+        wheelbase=vehicle.geometry.wheelbase,
+        understeer_gradient=max(st.understeer_gradient, 0.0),
+        steer_ratio=vehicle.steering.ratio,
+        rate_limit=pf.steer_rate_limit if pf else math.radians(1000.0),
+        max_steer=max_steer,
+    )
+
+
+def characteristic_speed(vehicle, plant) -> float:
+    """The single-track characteristic speed (m/s), or the vehicle file's; 1e3 m/s when the car
+    does not understeer (only for the comparison metrics of runs without ESP)."""
+    v_ch = vehicle.esp.characteristic_speed or single_track(vehicle, plant).characteristic_speed
+    return v_ch if math.isfinite(v_ch) else 1e3
+
+
+def build_controller(spec: RunSpec, vehicle, plant) -> tuple[EspLoop, dict]:
+    """The controller of the run's variant from the vehicle's (and the suite's) ESP parameters,
+    and the record of those parameters as stored with each run."""
+    e = vehicle.esp.model_copy(update=dict(spec.esp_overrides))
+    every = int(round(e.sample_time / PLANT_STEP_S))
+    if every < 1 or abs(every * PLANT_STEP_S - e.sample_time) > 1e-12:
+        raise InputError(
+            spec.vehicle_file,
+            "esp.sample_time",
+            f"{e.sample_time * 1e3:g} ms is not a multiple of the plant step {PLANT_STEP_S * 1e3:g} ms",
+        )
+    st = single_track(vehicle, plant)
+    v_ch = e.characteristic_speed or st.characteristic_speed
+    if not math.isfinite(v_ch):
+        raise InputError(
+            spec.vehicle_file,
+            "esp.characteristic_speed",
+            "the car does not understeer in the linear range: give the characteristic speed",
+        )
+    if spec.variant == "redesigned":
+        from ..calibrate import ensure_table
+
+        table = ensure_table(spec.vehicle_file, vehicle)
+        speeds, swas, r_table, beta_table = table.speeds, table.swas, table.yaw_rate, table.side_slip
+    else:
+        speeds = swas = np.array([0.0, 1.0])
+        r_table = beta_table = np.zeros((2, 2))
+    g, b = vehicle.geometry, vehicle.brakes
+    params = ControllerParams(
+        variant=float(VARIANT_IDS[spec.variant]),
+        sample_time=every * PLANT_STEP_S,
+        k_r=e.k_r,
+        beta_factor=e.beta_factor,
+        m_lim=e.m_lim,
+        m_th=e.m_th,
+        m_sat=e.m_sat or 0.0,
+        v_min=e.v_min,
+        p_up=e.p_up_rate,
+        p_down=e.p_down_rate,
+        p_max=e.p_max,
+        v_ch=v_ch,
+        engine_cut=1.0 if spec.variant in e.engine_cut_variants else 0.0,
+        cut_hold=e.engine_cut_hold,
+        cut_ramp=e.engine_cut_ramp,
+        torque_full=max(torque for _, torque in plant.full_load),
+        deadband_swa=e.deadband_swa,
+        deadband_ay=e.deadband_ay,
+        refined=1.0 if e.secondary_effect == "refined" else 0.0,
+        mass=vehicle.masses.mass,
+        yaw_inertia=vehicle.masses.yaw_inertia,
+        lf=g.cg_to_front_axle,
+        lr=g.cg_to_rear_axle,
+        c_front=st.c_front,
+        c_rear=st.c_rear,
+        wheelbase=g.wheelbase,
+        steer_ratio=vehicle.steering.ratio,
+        track_f=g.track_front,
+        track_r=g.track_rear,
+        re_f=plant.p.re_f,
+        re_r=plant.p.re_r,
+        gain_f=b.torque_gain_front,
+        gain_r=b.torque_gain_rear,
+    )
+    loop = EspLoop(
+        every,
+        params,
+        new_state(),
+        np.ascontiguousarray(speeds),
+        np.ascontiguousarray(swas),
+        np.ascontiguousarray(r_table),
+        np.ascontiguousarray(beta_table),
+        np.zeros((6, 4)),
+        np.full((1, N_CTRL_OUT), np.nan),
+    )
+    record = e.model_dump(mode="json") | {"characteristic_speed_used": v_ch}
+    return loop, record
+
+
+# --------------------------------------------------------------------------- one run
+
+
+def simulate_setup(plant, setup: Setup, mu: float, driver: DriverParams, out_every: int, esp: EspLoop | None = None):
+    n = setup.actuation.shape[0]
+    rows = (n + out_every - 1) // out_every
+    records = np.empty((rows, s.N_SENSOR))
+    esp = esp if esp is not None else no_esp(rows)
+    state = setup.state0.copy()
+    count, status = run_loop(
+        state,
+        setup.actuation,
+        setup.target_speed,
+        setup.steer_mode,
+        setup.path_x,
+        setup.path_y,
+        driver,
+        plant,
+        float(mu),
+        setup.patches,
+        PLANT_STEP_S,
+        out_every,
+        records,
+        float(setup.stop_ay),
+        esp,
+    )
+    return records[:count], status, esp.records[:count] if esp.every > 0 else None
+
+
+def to_timeseries(records: np.ndarray, run: str, esp_records: np.ndarray | None = None) -> pd.DataFrame:
+    """Sensor records (and the controller's outputs) as the store's timeseries frame (DESIGN.md §7)."""
+    frame = pd.DataFrame(records, columns=list(s.SENSOR_NAMES))
+    limit = frame["engine_torque_limit"].to_numpy()
+    frame["engine_torque_limit"] = np.where(limit >= NO_TORQUE_LIMIT_NM * 0.5, np.nan, limit)
+    if esp_records is None:  # no ESP in variant 'none'
+        for name in ("yaw_rate_des", "beta_des", "m_control"):
+            frame[name] = np.nan
+        frame["esp_active"] = False
+    else:
+        frame["yaw_rate_des"] = esp_records[:, O_R_DES]
+        frame["beta_des"] = esp_records[:, O_BETA_DES]
+        frame["m_control"] = esp_records[:, O_M]
+        frame["esp_active"] = np.nan_to_num(esp_records[:, O_ACTIVE]) > 0.5
+    frame.insert(0, "run_id", run)
+    return frame
+
+
+def esp_metrics(ts: pd.DataFrame, vehicle, plant, v_ch: float) -> dict:
+    """Comparison figures of a run, the same for every variant (none included):
+    ESP- and ABS-active time, steering-wheel travel, peak control torque, lowest torque
+    limit, and the stabilisation time: the last instant |beta| > 2 deg or the yaw rate is
+    more than 3 deg/s off the single-track reference (DESIGN §4.1 at mu = 1)."""
+    t = ts["t"].to_numpy()
+    if t.size < 2:
+        return {}
+    dt = float(np.median(np.diff(t)))
+    g = vehicle.geometry
+    st = single_track(vehicle, plant)
+    r_ref, _ = single_track_reference_series(
+        np.ascontiguousarray(ts["v"].to_numpy(), dtype=float),
+        np.ascontiguousarray(ts["delta_sw"].to_numpy(), dtype=float),
+        1.0,
+        vehicle.steering.ratio,
+        g.wheelbase,
+        g.cg_to_front_axle,
+        g.cg_to_rear_axle,
+        vehicle.masses.mass,
+        st.c_rear,
+        v_ch,
+        0.8,
+        0.02,
+    )
+    moving = ts["v"].to_numpy() > 2.0
+    outside = moving & (
+        (np.abs(ts["beta"].to_numpy()) > STABLE_BETA) | (np.abs(ts["yaw_rate"].to_numpy() - r_ref) > STABLE_YAW_ERROR)
+    )
+    abs_active = ts[["abs_fl", "abs_fr", "abs_rl", "abs_rr"]].to_numpy().max(axis=1) > 0.5
+    limit = ts["engine_torque_limit"].to_numpy()
+    m = ts["m_control"].to_numpy()
+    return {
+        "esp_active_s": float(ts["esp_active"].to_numpy().sum() * dt),
+        "abs_active_s": float(abs_active.sum() * dt),
+        "stabilisation_time_s": float(t[outside][-1] - t[0]) if outside.any() else 0.0,
+        "swa_travel_deg": math.degrees(float(np.abs(np.diff(ts["delta_sw"].to_numpy())).sum())),
+        "max_abs_m_control_nm": float(np.nanmax(np.abs(m))) if np.isfinite(m).any() else None,
+        "min_engine_torque_limit_nm": float(np.nanmin(limit)) if np.isfinite(limit).any() else None,
+    }
+
+
+def _row(spec: RunSpec, vehicle, run: str, status: str, details: dict, config: dict) -> dict:
+    m = spec.maneuver
+    return {
+        "run_id": run,
+        "suite": spec.suite,
+        "maneuver": m.name,
+        "maneuver_type": m.type,
+        "vehicle": vehicle.name,
+        "vehicle_file": str(spec.vehicle_file),
+        "variant": spec.variant,
+        "mu": m.road.mu,
+        "speed_mps": m.speed,
+        "status": status,
+        "series": details.get("series"),
+        "amplitude_deg": math.degrees(details["amplitude"]) if "amplitude" in details else None,
+        "direction": details.get("direction"),
+        "sample": spec.sample,
+        "created_utc": datetime.now(UTC),
+        "tool_version": __version__,
+        "config_json": json.dumps(config, sort_keys=True, default=float),
+    }
+
+
+def run_status(status_code: int, ts: pd.DataFrame, setup: Setup) -> str:
+    """diverged, or DESIGN §4.6's spun/ok; open-loop runs without a path are judged by side
+    slip alone (a J-turn or a circle turns the car on purpose)."""
+    if status_code != STATUS_OK:
+        return "diverged"
+    has_path = setup.steer_mode == STEER_PATH or setup.heading is not None
+    return metrics.status(ts, path_heading=setup.heading, heading_limit_deg=90.0 if has_path else math.inf)
+
+
+def plan_keys(spec: RunSpec) -> dict:
+    """What the report orders and groups by, from the plan rather than the run's content: the
+    maneuver's position in its suite and its untagged name (not part of the run id)."""
+    keys = {"maneuver_name": spec.base_name or spec.maneuver.name}
+    if spec.position is not None:
+        keys["suite_position"] = spec.position
+    return keys
+
+
+def _refresh_plan_keys(store_dir: Path, stored: dict, spec: RunSpec) -> None:
+    """A stored run met again in another (or a reordered) suite takes that suite's plan keys,
+    so the report follows the suite the user ran last; only the runs row is rewritten."""
+    try:
+        config = json.loads(stored.get("config_json") or "{}")
+    except json.JSONDecodeError:
+        return
+    keys = plan_keys(spec)
+    if all(config.get(k) == v for k, v in keys.items()):
+        return
+    config.update(keys)
+    stored["config_json"] = json.dumps(config, sort_keys=True, default=float)
+    store.rewrite_row(store_dir, stored)
+
+
+def spec_run_id(spec: RunSpec, details: dict) -> str:
+    """The run id of one run of ``spec`` with ``details``, the fingerprint and the table digest
+    looked up (calibrating a missing table, like a run would); :func:`run_id` itself is pure."""
+    fingerprint = vehicles.fingerprint(spec.vehicle_file, spec.vehicle_overrides)
+    vehicle_print = vehicles.without_esp(fingerprint) if spec.variant == "none" else fingerprint
+    return run_id(spec, details, vehicle_print, table_digest(spec))

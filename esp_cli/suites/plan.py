@@ -1,0 +1,192 @@
+"""Planning: a maneuver or suite file resolved into run specifications.
+
+A suite is the product of its maneuvers, vehicles, variants and grids (``mu``, ``speed``,
+``preview``; the ESP grids ``m_lim``, ``m_th``), times its Monte Carlo samples (the same car and
+road for every variant: common random numbers). Each specification is checked against its vehicle
+before anything runs (:func:`esp_cli.suites.execute.validate_spec`).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+from pydantic import ValidationError
+
+from ..bundled import is_file, resolve_vehicle
+from ..config.loader import read_yaml, validate
+from ..config.maneuver import Maneuver
+from ..config.suite import Suite
+from ..errors import InputError
+from ..vehicle.model import load_vehicle
+from . import sampling
+from .execute import validate_spec
+from .spec import RunSpec, check_variant, is_suite, load_maneuver, resolve_maneuver
+
+
+def plan(target: Path, vehicle: str | None = None, variant: str | None = None) -> list[RunSpec]:
+    """Resolve a maneuver or suite file into run specifications (validated against their vehicles)."""
+    specs = _plan(target, vehicle, variant)
+    for spec in specs:
+        validate_spec(spec)
+    return specs
+
+
+def _plan(target: Path, vehicle: str | None = None, variant: str | None = None) -> list[RunSpec]:
+    data = read_yaml(target)
+    if not is_suite(data):
+        maneuver = validate(Maneuver, data, target)
+        v = variant or "none"
+        check_variant(v, "--esp", None)
+        vehicle_file = resolve_vehicle(vehicle or "bmw_530i_e60")
+        return [RunSpec(vehicle_file, maneuver, target, v)]
+    suite = validate(Suite, data, target)
+    variants = [variant] if variant else suite.variants
+    for k, v in enumerate(variants):
+        check_variant(v, target, f"variants[{k}]")
+    vehicle_files = [resolve_vehicle(vehicle)] if vehicle else []
+    if not vehicle_files:
+        for k, name in enumerate(suite.vehicles):
+            try:
+                vehicle_files.append(
+                    resolve_vehicle(str(target.parent / name))
+                    if is_file(target.parent / name)
+                    else resolve_vehicle(name)
+                )
+            except InputError as exc:
+                raise InputError(target, f"vehicles[{k}]", exc.reason) from None
+    specs = []
+    seen: set = set()
+    for k, name in enumerate(suite.maneuvers):
+        try:
+            path = resolve_maneuver(name, target)
+        except InputError as exc:
+            raise InputError(target, f"maneuvers[{k}]", exc.reason) from None
+        base = load_maneuver(path)
+        for grid_maneuver in _grid(base, suite, target):
+            for overrides in _esp_grid(suite):
+                tags = ", ".join(f"{k} {v / 1e3:g} kN m" for k, v in overrides)
+                for vehicle_file in vehicle_files:
+                    for sample, maneuver, car in _samples(suite, target, grid_maneuver, vehicle_file):
+                        tagged = maneuver.model_copy(update={"name": f"{maneuver.name} [{tags}]"})
+                        for v in variants:
+                            if v == "none":  # the ESP grid does not apply: one run
+                                spec = RunSpec(
+                                    vehicle_file, maneuver, path, v, suite.name, (), car, sample, k, base.name
+                                )
+                            else:
+                                spec = RunSpec(
+                                    vehicle_file,
+                                    tagged if overrides else maneuver,
+                                    path,
+                                    v,
+                                    suite.name,
+                                    overrides,
+                                    car,
+                                    sample,
+                                    k,
+                                    base.name,
+                                )
+                            key = (
+                                str(vehicle_file),
+                                spec.maneuver.model_dump_json(),
+                                v,
+                                overrides if v != "none" else (),
+                                car,
+                            )
+                            if key not in seen:
+                                seen.add(key)
+                                specs.append(spec)
+    return specs
+
+
+def _samples(suite: Suite, where: Path, maneuver: Maneuver, vehicle_file: Path):
+    """(sample index, maneuver, vehicle overrides) for each Monte Carlo sample; one
+    (None, maneuver, ()) without a monte_carlo section."""
+    mc = suite.monte_carlo
+    if mc is None:
+        yield None, maneuver, ()
+        return
+    draws = _draws(mc.model_dump_json())
+    nominal, _ = load_vehicle(vehicle_file)
+    for k in range(mc.samples):
+        picks: dict[str, list] = {"vehicle": [], "maneuver": []}
+        for j, d in enumerate(mc.parameters):
+            root, rest = d.parameter.split(".", 1)
+            picks[root].append((rest, d.mode, float(draws[k, j])))
+        applied = {}
+        for root, obj in (("maneuver", maneuver), ("vehicle", nominal)):
+            try:
+                applied[root] = sampling.apply(obj, picks[root])
+            except ValidationError as exc:
+                first = exc.errors(include_url=False)[0]
+                reason = str(first["msg"]).removeprefix("Value error, ")
+                field_name = ".".join(str(x) for x in first["loc"])
+                raise InputError(
+                    where,
+                    "monte_carlo.parameters",
+                    f"sample {k} gives a {root} the schema refuses ({field_name}: {reason}); "
+                    "narrow the distribution or clip it",
+                ) from None
+        yield k, applied["maneuver"][0], tuple(sorted(applied["vehicle"][1].items()))
+
+
+@lru_cache(maxsize=8)
+def _draws(mc_json: str) -> np.ndarray:
+    return sampling.draw(sampling.MonteCarlo.model_validate_json(mc_json))
+
+
+def _esp_grid(suite: Suite) -> list[tuple]:
+    """The product of the suite's ESP-parameter grids as override tuples (one empty tuple if none)."""
+    out = [()]
+    for name in ("m_lim", "m_th"):
+        values = getattr(suite, name)
+        if values:
+            out = [prev + ((name, value),) for prev in out for value in values]
+    return out
+
+
+def _checked(m: Maneuver, where: Path, field_name: str, value: float) -> Maneuver:
+    """``m`` validated again after a grid value was set (model_copy does not validate)."""
+    try:
+        return Maneuver.model_validate(m.model_dump())
+    except ValidationError as exc:
+        first = exc.errors(include_url=False)[0]
+        reason = str(first["msg"]).removeprefix("Value error, ")
+        inner = ".".join(str(x) for x in first["loc"])
+        raise InputError(
+            where, field_name, f"{value:g} (SI) is outside what {m.type} accepts: {inner}: {reason}"
+        ) from None
+
+
+def _grid(base: Maneuver, suite: Suite, where: Path) -> list[Maneuver]:
+    out = []
+    for mu in suite.mu or [None]:
+        for speed in suite.speed or [None]:
+            for preview in suite.preview or [None]:
+                m = base
+                tags = []
+                if mu is not None:
+                    tags.append(f"mu {mu:g}")
+                if speed is not None:
+                    tags.append(f"{speed * 3.6:.0f} km/h")
+                if preview is not None:
+                    tags.append(f"preview {preview:g} s")
+                if tags:
+                    m = m.model_copy(update={"name": f"{m.name} [{', '.join(tags)}]"})
+                if mu is not None:
+                    m = _checked(m.model_copy(update={"road": m.road.model_copy(update={"mu": mu})}), where, "mu", mu)
+                if speed is not None:
+                    m = _checked(m.model_copy(update={"speed": speed}), where, "speed", speed)
+                if preview is not None:
+                    if m.driver.path_follower is None:
+                        # the preview grid only applies to path-following maneuvers: this one once
+                        if preview == suite.preview[0]:
+                            out.append(m)
+                        continue
+                    pf = m.driver.path_follower.model_copy(update={"preview": preview})
+                    m = m.model_copy(update={"driver": m.driver.model_copy(update={"path_follower": pf})})
+                    m = _checked(m, where, "preview", preview)
+                out.append(m)
+    return out

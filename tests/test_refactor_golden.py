@@ -1,0 +1,41 @@
+"""The default suite gives the same metrics through today's code as before the architecture's
+refactor, to 1e-9: the store written then is kept as a small fixture of its runs rows
+(``tests/data/default_suite_before_refactor.parquet``, 215 runs, every metric column)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from esp_cli import store, suites
+from esp_cli.bundled import bundled_dir
+
+BEFORE = Path(__file__).parent / "data" / "default_suite_before_refactor.parquet"
+KEY = ["maneuver", "maneuver_type", "variant", "direction", "amplitude_deg"]
+
+
+@pytest.fixture(scope="module")
+def now(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("golden")
+    suites.run_target(bundled_dir("maneuvers") / "seed_reproduction.yaml", None, None, folder, False, jobs=2)
+    return store.read_runs(folder)
+
+
+def test_default_suite_metrics_unchanged(now):
+    before = pd.read_parquet(BEFORE)
+    assert len(now) == len(before) == 215
+    merged = before.merge(now, on=KEY, suffixes=("_before", "_now"), how="outer", indicator=True)
+    assert (merged["_merge"] == "both").all(), merged.loc[merged["_merge"] != "both", KEY]
+    for column in ["status", "series", "series_verdict"]:
+        a, b = merged[f"{column}_before"].astype(object), merged[f"{column}_now"].astype(object)
+        same = (a == b) | (a.isna() & b.isna())
+        assert same.all(), merged.loc[~same, [*KEY, f"{column}_before", f"{column}_now"]]
+    for column in store.METRIC_COLUMNS:
+        a = merged[f"{column}_before"].astype("Float64").astype(float).to_numpy()
+        b = merged[f"{column}_now"].astype("Float64").astype(float).to_numpy()
+        assert np.array_equal(np.isnan(a), np.isnan(b)), column
+        ok = ~np.isnan(a)
+        np.testing.assert_allclose(b[ok], a[ok], rtol=1e-9, atol=1e-9, err_msg=column)
