@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 from esp_cli.bundled import resolve_vehicle
-from esp_cli.calibrate import DEFAULT_SPEEDS_KMH, default_swa_grid_deg, sweep_all
+from esp_cli.calibration import DEFAULT_SPEEDS_KMH, default_swa_grid_deg, sweep_all
 from esp_cli.vehicle.model import load_vehicle
 
 

@@ -79,7 +79,7 @@ def calibrate(
 ) -> Calibration:
     """Build the desired-value table of a vehicle (a path or a bundled name): semi-steady-state
     cornering sweeps, mirrored (``esp calibrate``). Written to ``out``, or beside the vehicle."""
-    from . import calibrate as _calibrate
+    from . import calibration as _calibrate
 
     speeds = _calibrate.DEFAULT_SPEEDS_KMH if speeds_kmh is None else speeds_kmh
     path, table, metadata = _calibrate.calibrate(resolve_vehicle(str(vehicle)), out, speeds, swa_deg, mu)

@@ -198,8 +198,8 @@ def calibrate(
     import numpy as np
 
     from .bundled import resolve_vehicle
-    from .calibrate import calibrate as run_calibration
-    from .calibrate import check_grid, default_swa_grid_deg, plot_table
+    from .calibration import calibrate as run_calibration
+    from .calibration import check_grid, default_swa_grid_deg, plot_table
 
     try:
         vehicle_file = resolve_vehicle(vehicle)

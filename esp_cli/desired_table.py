@@ -1,6 +1,6 @@
 """Desired-value tables: yaw rate, side slip and lateral acceleration over (speed, SWA).
 
-A table is measured on the vehicle by ``esp calibrate`` (see :mod:`esp_cli.calibrate`)
+A table is measured on the vehicle by ``esp calibrate`` (see :mod:`esp_cli.calibration`)
 and stored as one Parquet file per vehicle: one row per cell with the columns
 
 =====================  ======================================================  =====

@@ -369,7 +369,7 @@ def _without_esp(fingerprint: dict) -> dict:
 def _table_digest(spec: RunSpec) -> str:
     """sha256 of the desired-value table the redesigned ESP will read (calibrated first if missing),
     so that a recalibration is a new run, not a stale one."""
-    from .calibrate import ensure_table, table_file
+    from .calibration import ensure_table, table_file
 
     vehicle, _ = load_vehicle(spec.vehicle_file)
     ensure_table(spec.vehicle_file, vehicle)
@@ -592,7 +592,7 @@ def esp_loop(spec: RunSpec, vehicle, plant, rows: int) -> EspLoop:
             "the car does not understeer in the linear range: give the characteristic speed",
         )
     if spec.variant == "redesigned":
-        from .calibrate import ensure_table
+        from .calibration import ensure_table
 
         table = ensure_table(spec.vehicle_file, vehicle)
         speeds, swas, r_table, beta_table = table.speeds, table.swas, table.yaw_rate, table.side_slip

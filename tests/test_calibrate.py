@@ -14,7 +14,7 @@ import yaml
 from conftest import BMW
 from esp_cli import suites
 from esp_cli.bundled import bundled_dir
-from esp_cli.calibrate import calibrate, sweep, sweep_all
+from esp_cli.calibration import calibrate, sweep, sweep_all
 from esp_cli.characteristics import single_track
 from esp_cli.desired_table import Table, load_for_vehicle, lookup, read_table
 from esp_cli.errors import InputError
@@ -165,7 +165,7 @@ def test_foreign_table_is_refused(tmp_path):
 
 def test_ensure_table_calibrates_once_then_reads(tmp_path, monkeypatch):
     """A variant that needs a table gets one calibrated when there is none, then reads it."""
-    import esp_cli.calibrate as cal
+    import esp_cli.calibration as cal
 
     calls = []
     real = cal.calibrate

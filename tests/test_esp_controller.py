@@ -1,15 +1,20 @@
-"""The ESP unit on synthetic sensor records: activation, wheel choice, torque, engine cut."""
+"""The ESP unit on synthetic sensor records: activation, wheel choice, torque, engine cut; and its
+independence of the plant (it imports only the contract)."""
 
 from __future__ import annotations
 
+import ast
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+import esp_cli.esp
 from conftest import BMW
-from esp_cli import runner
-from esp_cli.bundled import bundled_dir
+from esp_cli.characteristics import single_track
 from esp_cli.esp.allocation import lever_arms
 from esp_cli.esp.controller import (
     C_ACTIVE,
@@ -19,7 +24,9 @@ from esp_cli.esp.controller import (
     VARIANT_IDS,
     controller_step,
     new_state,
+    new_work,
 )
+from esp_cli.esp.params import build_controller, car_data
 from esp_cli.vehicle import signals as s
 from esp_cli.vehicle.model import load_vehicle
 
@@ -28,14 +35,15 @@ DT = 0.005
 
 @pytest.fixture(scope="module")
 def loops():
-    """The controller parameters of each variant, as esp run builds them for the BMW."""
+    """The controller of each variant for the BMW, built by the ESP's own builder from the car data
+    (the vehicle file's data sheet and the tyre model's axle stiffnesses) and the file's esp section."""
+    from esp_cli.calibration import ensure_table
+
     vehicle, plant = load_vehicle(BMW)
-    maneuver = runner.load_maneuver(bundled_dir("maneuvers") / "step_steer_iso7401.yaml")
-    return {
-        v: runner.esp_loop(runner.RunSpec(BMW, maneuver, None, v), vehicle, plant, 1)
-        for v in VARIANT_IDS
-        if v != "none"
-    }
+    st = single_track(vehicle, plant)
+    car = car_data(vehicle, st.c_front, st.c_rear)
+    table = ensure_table(BMW, vehicle)
+    return {v: build_controller(car, vehicle.esp, v, table=table) for v in VARIANT_IDS if v != "none"}
 
 
 def sensor(v=25.0, swa=0.0, r=0.0, beta=0.0, ay=0.0, fz=4000.0, mu=0.9):
@@ -51,7 +59,9 @@ def sensor(v=25.0, swa=0.0, r=0.0, beta=0.0, ay=0.0, fz=4000.0, mu=0.9):
 def step(loop, state, rec):
     act = np.zeros(s.N_ACT)
     out = np.zeros(N_CTRL_OUT)
-    controller_step(state, rec, loop.params, loop.speeds, loop.swas, loop.r_table, loop.beta_table, loop.work, act, out)
+    controller_step(
+        state, rec, loop.params, loop.speeds, loop.swas, loop.r_table, loop.beta_table, new_work(), act, out
+    )
     return act, out
 
 
@@ -173,3 +183,37 @@ def test_engine_cut_is_off_by_default_for_the_other_variants(loops):
     for variant in ("direct", "duisburg", "improved"):
         act, _ = step(loops[variant], new_state(), sensor(r=0.3))
         assert act[s.TORQUE_LIMIT] == LIMIT_OFF
+
+
+ESP_FOLDER = Path(esp_cli.esp.__file__).parent
+
+
+def _is_plant(module: str) -> bool:
+    return module == "esp_cli.vehicle" or module.startswith("esp_cli.vehicle.")
+
+
+def test_the_esp_imports_nothing_of_the_plant():
+    """DESIGN §6: the ESP sees the plant only through esp_cli.contract. After a fresh import of every
+    ESP module (in a new interpreter) no esp_cli.vehicle module is loaded, and no ESP module names one
+    in an import statement (lazy imports inside functions included)."""
+    modules = sorted("esp_cli.esp" + ("" if f.stem == "__init__" else f".{f.stem}") for f in ESP_FOLDER.glob("*.py"))
+    assert "esp_cli.esp.controller" in modules and "esp_cli.esp.params" in modules
+    code = (
+        f"import importlib, sys\nfor m in {modules!r}: importlib.import_module(m)\n"
+        "print(sorted(m for m in sys.modules if m.startswith('esp_cli')))"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    loaded = ast.literal_eval(run.stdout)
+    assert "esp_cli.contract" in loaded
+    assert [m for m in loaded if _is_plant(m)] == []
+    for path in ESP_FOLDER.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):  # relative to esp_cli.esp (level 1) or esp_cli (level 2)
+                base = {0: "", 1: "esp_cli.esp", 2: "esp_cli"}[node.level]
+                module = ".".join(part for part in (base, node.module or "") if part)
+                names = [module] + [f"{module}.{alias.name}" for alias in node.names]
+            elif isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            else:
+                continue
+            assert not any(_is_plant(n) for n in names), (path.name, names)

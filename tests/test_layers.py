@@ -23,7 +23,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("esp_cli.vehicle", "esp_cli.esp", "esp_cli.driver", "esp_cli.road", "esp_cli.desired_table",
      "esp_cli.maneuvers.signals", "esp_cli.maneuvers.courses", "esp_cli.maneuvers"),
     # 3: loops around the models, metrics of a trace, calibration, the store
-    ("esp_cli.simulate", "esp_cli.characteristics", "esp_cli.metrics", "esp_cli.calibrate", "esp_cli.store"),
+    ("esp_cli.simulate", "esp_cli.characteristics", "esp_cli.metrics", "esp_cli.calibration", "esp_cli.store"),
     # 4: maneuver types (setup, orchestration, metrics, KPI columns) and their registry
     ("esp_cli.maneuvers.setup", "esp_cli.maneuvers.registry", "esp_cli.maneuvers.types"),
     # 5: suites: planning, run ids, execution, back ends

@@ -137,7 +137,7 @@ def table_digest(spec: RunSpec) -> str | None:
     so that a recalibration is a new run, not a stale one; None for the other variants."""
     if spec.variant != "redesigned":
         return None
-    from ..calibrate import ensure_table, table_file
+    from ..calibration import ensure_table, table_file
 
     vehicle, _ = vehicles.controller_vehicle(spec.vehicle_file, ())
     ensure_table(spec.vehicle_file, vehicle)
@@ -223,7 +223,7 @@ def build_controller(spec: RunSpec, vehicle, plant) -> tuple[EspLoop, dict]:
             "the car does not understeer in the linear range: give the characteristic speed",
         )
     if spec.variant == "redesigned":
-        from ..calibrate import ensure_table
+        from ..calibration import ensure_table
 
         table = ensure_table(spec.vehicle_file, vehicle)
         speeds, swas, r_table, beta_table = table.speeds, table.swas, table.yaw_rate, table.side_slip
