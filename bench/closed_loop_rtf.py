@@ -14,8 +14,15 @@ import platform
 import statistics
 import time
 
-from esp_cli import runner
+import numpy as np
+
+from esp_cli import suites
 from esp_cli.bundled import bundled_dir, resolve_vehicle
+from esp_cli.constants import PLANT_STEP_S
+from esp_cli.esp.controller import N_CTRL_OUT
+from esp_cli.maneuvers.types import lane_change
+from esp_cli.simulate import no_esp
+from esp_cli.suites.execute import build_controller, driver_params, simulate_setup
 from esp_cli.vehicle.model import load_vehicle
 
 
@@ -25,21 +32,26 @@ def main() -> None:
     args = parser.parse_args()
     vehicle_file = resolve_vehicle("bmw_530i_e60")
     vehicle, plant = load_vehicle(vehicle_file)
-    maneuver = runner.load_maneuver(bundled_dir("maneuvers") / "iso3888_1_100kmh.yaml")
+    maneuver = suites.load_maneuver(bundled_dir("maneuvers") / "iso3888_1_100kmh.yaml")
     print(f"machine: {platform.machine()} {os.cpu_count()} cores, python {platform.python_version()}")
     baseline = None
     for variant in ("none", "direct", "duisburg", "improved", "redesigned"):
-        spec = runner.RunSpec(vehicle_file, maneuver, None, variant)
-        setup = runner.setup_lane_change(spec, vehicle, plant)
-        driver = runner._driver(spec, vehicle, plant)
+        spec = suites.RunSpec(vehicle_file, maneuver, None, variant)
+        setup = lane_change.setup(maneuver, vehicle, plant)
+        driver = driver_params(spec, vehicle, plant)
         rows = setup.actuation.shape[0] // 10 + 1
-        simulated = setup.actuation.shape[0] * runner.DT
+        simulated = setup.actuation.shape[0] * PLANT_STEP_S
 
-        template = runner.esp_loop(spec, vehicle, plant, rows)  # reads the table once, outside the timing
+        # built once, outside the timing (reading the redesign's table is set-up, not stepping)
+        template = (
+            no_esp(rows)
+            if variant == "none"
+            else build_controller(spec, vehicle, plant)[0]._replace(records=np.full((rows, N_CTRL_OUT), np.nan))
+        )
 
         def once(setup=setup, driver=driver, template=template):
             esp = template._replace(state=template.state.copy(), records=template.records.copy())
-            runner.simulate_setup(plant, setup, 1.0, driver, 10, esp)
+            simulate_setup(plant, setup, 1.0, driver, 10, esp)
 
         once()  # warm-up: compilation or cache load
         walls = []

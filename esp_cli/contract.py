@@ -48,8 +48,9 @@ S_FXMAX + i         peak longitudinal force D_x                                 
 ==================  =================================================================  ======
 
 Actuation record (``N_ACT`` floats): what a driver and a controller command. The step loop
-combines them per step: the plant brakes each wheel with max(driver, ESP) pressure, applies the
-lower of the two torque limits and the sum of the external moments.
+combines them per step: each wheel is braked with the larger of the driver's pressure (at the rear
+scaled by the brake balance) and the ESP's, the lower of the two torque limits applies, and the
+external moments add.
 
 ==================  =================================================================  ======
 slot                meaning (sign)                                                     unit

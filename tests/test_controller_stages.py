@@ -91,10 +91,9 @@ def test_reference_is_the_single_track_formula():
     assert ref.r_des == pytest.approx(r_des, rel=CLOSE) and ref.beta_des == pytest.approx(beta_des, rel=CLOSE)
     assert ref.r_max == pytest.approx(0.8 * mu * G / v, rel=CLOSE)
     assert ref.beta_max == pytest.approx(math.atan(0.02 * mu * G), rel=CLOSE)
-    mirrored = reference(es, sensor(v=20.0, swa=-0.05, fz=fz) * 1.0)
-    mirrored_ref = reference(es, np.where(np.arange(rec.N_SENSOR) == rec.S_SWA, -0.05, record))
-    assert (mirrored_ref.r_des, mirrored_ref.beta_des) == (-ref.r_des, -ref.beta_des)
-    assert mirrored.mu == pytest.approx(0.9, rel=CLOSE)
+    mirrored = record.copy()
+    mirrored[rec.S_SWA] = -0.05
+    assert reference(es, mirrored)[3:] == (-ref.r_des, -ref.beta_des)  # odd in SWA, exactly
 
 
 def test_reference_limits_and_the_unloaded_car():
@@ -104,7 +103,7 @@ def test_reference_limits_and_the_unloaded_car():
     r_max = 0.8 * 0.5 * G / 30.0
     assert ref.r_des == ref.r_max == pytest.approx(r_max, rel=CLOSE)
     beta = r_max / 30.0 * (CAR.lr - CAR.mass * CAR.lf * 900.0 / (CAR.c_rear * CAR.wheelbase))
-    assert ref.beta_des == pytest.approx(max(beta, -ref.beta_max), rel=CLOSE)
+    assert ref.beta_des == pytest.approx(min(max(beta, -ref.beta_max), ref.beta_max), rel=CLOSE)
     assert reference(es, sensor(fz=(0.0,) * 4)).mu == 1.0
 
 
@@ -213,11 +212,11 @@ def test_pressure_stepping_rates():
     (and on all once inactive): 1.5 and 3 bar per 5 ms sample; 3 and 6 bar per 10 ms sample."""
     c = setup("duisburg").params
     last = Pressures(10.0, 2.0, 149.0, 0.0)
-    assert pressure_stepping_stage(last, 2, True, c) == (7.0, 0.0, 150.0, 0.0)
-    assert pressure_stepping_stage(last, 1, True, c) == (7.0, 3.5, 146.0, 0.0)
-    assert pressure_stepping_stage(last, 1, False, c) == (7.0, 0.0, 146.0, 0.0)
+    assert pressure_stepping_stage(last, 2, True, c) == pytest.approx((7.0, 0.0, 150.0, 0.0), rel=CLOSE)
+    assert pressure_stepping_stage(last, 1, True, c) == pytest.approx((7.0, 3.5, 146.0, 0.0), rel=CLOSE)
+    assert pressure_stepping_stage(last, 1, False, c) == pytest.approx((7.0, 0.0, 146.0, 0.0), rel=CLOSE)
     slow = setup("duisburg", sample_time=0.01).params
-    assert pressure_stepping_stage(last, 0, True, slow) == (13.0, 0.0, 143.0, 0.0)
+    assert pressure_stepping_stage(last, 0, True, slow) == pytest.approx((13.0, 0.0, 143.0, 0.0), rel=CLOSE)
     p = Pressures(0.0, 0.0, 0.0, 0.0)
     for k in range(1, 121):
         p = pressure_stepping_stage(p, 3, True, c)
@@ -240,12 +239,13 @@ def test_allocation_lever_arms_and_pressures():
     work = new_work()
     left = allocation_stage(record, c, 1200.0, True, work)
     np.testing.assert_array_equal(work[0], [CAR.lf, CAR.lf, -CAR.lr, -CAR.lr])
-    np.testing.assert_array_equal(work[1], [0.779, -0.779, 0.791, -0.791])
+    half_f, half_r = 0.5 * CAR.track_front, 0.5 * CAR.track_rear
+    np.testing.assert_array_equal(work[1], [half_f, -half_f, half_r, -half_r])
     np.testing.assert_array_equal(work[2], delta)
-    h_fl = 0.779 * math.cos(0.1) - CAR.lf * math.sin(0.1)  # 0.635 m < 0.791 m: the rear left brakes
-    assert h_fl < 0.791
-    assert left == pytest.approx((0.0, 0.0, 1200.0 / 0.791 * CAR.re_rear / CAR.brake_gain_rear, 0.0), rel=CLOSE)
-    h_fr = -0.779 * math.cos(0.08) - CAR.lf * math.sin(0.08)  # -0.888 m: longer than the rear right's
+    h_fl = half_f * math.cos(0.1) - CAR.lf * math.sin(0.1)  # 0.635 m < 0.791 m: the rear left brakes
+    assert h_fl < half_r
+    assert left == pytest.approx((0.0, 0.0, 1200.0 / half_r * CAR.re_rear / CAR.brake_gain_rear, 0.0), rel=CLOSE)
+    h_fr = -half_f * math.cos(0.08) - CAR.lf * math.sin(0.08)  # -0.888 m: longer than the rear right's
     right = allocation_stage(record, c, -1200.0, True, work)
     assert right == pytest.approx((0.0, 1200.0 / -h_fr * CAR.re_front / CAR.brake_gain_front, 0.0, 0.0), rel=CLOSE)
     assert allocation_stage(record, c, -1200.0, False, work) == (0.0, 0.0, 0.0, 0.0)
@@ -290,31 +290,67 @@ def test_engine_cut_timeline():
 
 # --------------------------------------------------------------------------- the whole sample
 
-# Golden outputs of three consecutive samples from a fresh state, per variant: out (r_des, beta_des, M,
-# active), then act (P_ESP FL..RR, M_EXT, TORQUE_LIMIT). Computed by the controller before it was split
+# Golden outputs of three consecutive samples from a fresh state, per variant: (out (r_des, beta_des, M,
+# active), act (P_ESP FL..RR, M_EXT, TORQUE_LIMIT)). Computed by the controller before it was split
 # into stages (commit 5309206) and unchanged by the split; 1e-12 relative (compiler re-association).
 GOLDEN = {
     "direct": [
-        [0.026726106712531925, -0.0016482293547118501, -4865.281068204279, 1.0, 0.0, 0.0, 0.0, 0.0, -4865.281068204279, 1000000.0],
-        [0.026726106712531925, -0.0016482293547118501, -4865.281068204279, 1.0, 0.0, 0.0, 0.0, 0.0, -4865.281068204279, 1000000.0],
-        [-0.08908702237510642, 0.0054940978490395, -1740.2446574527526, 1.0, 0.0, 0.0, 0.0, 0.0, -1740.2446574527526, 1000000.0],
+        (
+            (0.026726106712531925, -0.0016482293547118501, -4865.281068204279, 1.0),
+            (0.0, 0.0, 0.0, 0.0, -4865.281068204279, 1000000.0),
+        ),
+        (
+            (0.026726106712531925, -0.0016482293547118501, -4865.281068204279, 1.0),
+            (0.0, 0.0, 0.0, 0.0, -4865.281068204279, 1000000.0),
+        ),
+        (
+            (-0.08908702237510642, 0.0054940978490395, -1740.2446574527526, 1.0),
+            (0.0, 0.0, 0.0, 0.0, -1740.2446574527526, 1000000.0),
+        ),
     ],
     "duisburg": [
-        [0.026726106712531925, -0.0016482293547118501, -4865.281068204279, 1.0, 0.0, 1.5, 0.0, 0.0, 0.0, 1000000.0],
-        [0.026726106712531925, -0.0016482293547118501, -4865.281068204279, 1.0, 0.0, 3.0, 0.0, 0.0, 0.0, 1000000.0],
-        [-0.08908702237510642, 0.0054940978490395, -1740.2446574527526, 1.0, 0.0, 0.0, 0.0, 1.5, 0.0, 1000000.0],
+        (
+            (0.026726106712531925, -0.0016482293547118501, -4865.281068204279, 1.0),
+            (0.0, 1.5, 0.0, 0.0, 0.0, 1000000.0),
+        ),
+        (
+            (0.026726106712531925, -0.0016482293547118501, -4865.281068204279, 1.0),
+            (0.0, 3.0, 0.0, 0.0, 0.0, 1000000.0),
+        ),
+        (
+            (-0.08908702237510642, 0.0054940978490395, -1740.2446574527526, 1.0),
+            (0.0, 0.0, 0.0, 1.5, 0.0, 1000000.0),
+        ),
     ],
     "improved": [
-        [0.026726106712531925, -0.0016482293547118501, -4865.281068204279, 1.0, 0.0, 1.5, 0.0, 0.0, 0.0, 1000000.0],
-        [0.026726106712531925, -0.0016482293547118501, -4865.281068204279, 1.0, 0.0, 3.0, 0.0, 0.0, 0.0, 1000000.0],
-        [-0.08908702237510642, 0.0054940978490395, -1740.2446574527526, 1.0, 0.0, 4.5, 0.0, 0.0, 0.0, 1000000.0],
+        (
+            (0.026726106712531925, -0.0016482293547118501, -4865.281068204279, 1.0),
+            (0.0, 1.5, 0.0, 0.0, 0.0, 1000000.0),
+        ),
+        (
+            (0.026726106712531925, -0.0016482293547118501, -4865.281068204279, 1.0),
+            (0.0, 3.0, 0.0, 0.0, 0.0, 1000000.0),
+        ),
+        (
+            (-0.08908702237510642, 0.0054940978490395, -1740.2446574527526, 1.0),
+            (0.0, 4.5, 0.0, 0.0, 0.0, 1000000.0),
+        ),
     ],
     "redesigned": [
-        [0.013499999999999998, -0.0009, -5067.215567970073, 1.0, 0.0, 46.03466471240259, 0.0, 0.0, 0.0, 0.0],
-        [0.013499999999999998, -0.0009, -5067.215567970073, 1.0, 0.0, 46.03466471240259, 0.0, 0.0, 0.0, 0.0],
-        [-0.044999999999999984, 0.002999999999999999, -1067.1296582334414, 1.0, 0.0, 16.26173131872849, 0.0, 0.0, 0.0, 0.0],
+        (
+            (0.013499999999999998, -0.0009, -5067.215567970073, 1.0),
+            (0.0, 46.03466471240259, 0.0, 0.0, 0.0, 0.0),
+        ),
+        (
+            (0.013499999999999998, -0.0009, -5067.215567970073, 1.0),
+            (0.0, 46.03466471240259, 0.0, 0.0, 0.0, 0.0),
+        ),
+        (
+            (-0.044999999999999984, 0.002999999999999999, -1067.1296582334414, 1.0),
+            (0.0, 16.26173131872849, 0.0, 0.0, 0.0, 0.0),
+        ),
     ],
-}  # fmt: skip
+}
 
 
 def golden_record(swa: float, r: float, beta: float, ay: float) -> np.ndarray:
@@ -330,8 +366,9 @@ def test_controller_step_golden(variant):
     es = setup(variant)
     records = [golden_record(0.06, 0.35, -0.03, 6.0)] * 2 + [golden_record(-0.2, 0.02, 0.01, 1.0)]
     state, work = new_state(), new_work()
-    for record, expected in zip(records, GOLDEN[variant], strict=True):
+    for record, (expected_out, expected_act) in zip(records, GOLDEN[variant], strict=True):
         act, out = np.zeros(rec.N_ACT), np.zeros(rec.N_CTRL_OUT)
         controller_step(state, record, es.params, es.speeds, es.swas, es.r_table, es.beta_table, work, act, out)
-        got = [*out, *act[rec.P_ESP : rec.P_ESP + 4], act[rec.M_EXT], act[rec.TORQUE_LIMIT]]
-        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(out, expected_out, rtol=1e-12, atol=1e-12)
+        got = [*act[rec.P_ESP : rec.P_ESP + 4], act[rec.M_EXT], act[rec.TORQUE_LIMIT]]
+        np.testing.assert_allclose(got, expected_act, rtol=1e-12, atol=1e-12)

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_continuous_are
 
-from esp_cli import runner
 from esp_cli.bundled import bundled_dir
 from esp_cli.calibration import ensure_table
 from esp_cli.characteristics import single_track
@@ -47,7 +46,7 @@ def car_for(vehicle, plant) -> CarData:
 
 
 def legacy_params(vehicle, plant, e, variant: str) -> tuple[int, ControllerParams]:
-    """runner.esp_loop's construction as it was before the builder moved into esp/ (verbatim)."""
+    """The runner's construction as it was before the builder moved into esp/ (verbatim)."""
     every = int(round(e.sample_time / PLANT_STEP_S))
     st = single_track(vehicle, plant)
     v_ch = e.characteristic_speed or st.characteristic_speed
@@ -94,7 +93,7 @@ OVERRIDES = (
 @pytest.mark.parametrize("variant", ESP_VARIANTS)
 def test_builder_reproduces_the_runners_construction(bundled, variant, overrides):
     """The three bundled vehicles, every variant, with and without overrides: identical parameters,
-    sample steps and tables as runner.esp_loop built them (its construction kept verbatim above,
+    sample steps and tables as the runner built them before (its construction kept verbatim above,
     and the runner itself while it still has ``esp_loop``)."""
     path, vehicle, plant, table = bundled
     e = vehicle.esp.model_copy(update=overrides)
@@ -108,14 +107,22 @@ def test_builder_reproduces_the_runners_construction(bundled, variant, overrides
         np.testing.assert_array_equal(setup.beta_table, table.side_slip)
     for array in setup[2:]:
         assert array.flags.c_contiguous and array.dtype == np.float64
-    if hasattr(runner, "esp_loop"):
-        maneuver = runner.load_maneuver(bundled_dir("maneuvers") / "step_steer_iso7401.yaml")
-        spec = runner.RunSpec(path, maneuver, None, variant, esp_overrides=tuple(overrides.items()))
-        loop = runner.esp_loop(spec, vehicle, plant, 1)
+    loop = runner_loop(path, vehicle, plant, variant, overrides)
+    if loop is not None:  # the runs' controller is the verbatim construction's too
         assert loop.every == setup.every
         assert_identical(setup.params, loop.params)
         for name in ("speeds", "swas", "r_table", "beta_table"):
             np.testing.assert_array_equal(getattr(setup, name), getattr(loop, name))
+
+
+def runner_loop(path, vehicle, plant, variant: str, overrides: dict):
+    """The controller the runs get: the suites' wiring of the builder (what `esp run` calls)."""
+    from esp_cli import suites
+    from esp_cli.suites.execute import build_controller as wired
+
+    maneuver = suites.load_maneuver(bundled_dir("maneuvers") / "step_steer_iso7401.yaml")
+    spec = suites.RunSpec(path, maneuver, None, variant, esp_overrides=tuple(overrides.items()))
+    return wired(spec, vehicle, plant)[0]
 
 
 def test_car_data_is_the_plants_data_sheet(bmw):

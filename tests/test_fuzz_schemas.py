@@ -61,7 +61,7 @@ from esp_cli.config.maneuver import Maneuver, ManeuverType
 from esp_cli.config.suite import Suite
 from esp_cli.config.vehicle import Vehicle
 from esp_cli.errors import InputError
-from esp_cli.vehicle.tyre import SCALING_NAMES
+from esp_cli.config.vehicle import SCALING_NAMES
 
 # --------------------------------------------------------------------------- settings
 

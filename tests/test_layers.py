@@ -107,7 +107,9 @@ def violations() -> list[str]:
             theirs = layer_of(target)
             if theirs > mine:
                 found.append(f"{name}:{line} imports {target} (layer {theirs} above {mine})")
-            elif allowed is not None and not any(_matches(target, p) for p in allowed):
+            elif allowed is not None and not any(
+                target == p if p == "esp_cli" else _matches(target, p) for p in allowed
+            ):
                 found.append(f"{name}:{line} imports {target}, outside its room")
     return found
 

@@ -22,6 +22,11 @@ from .base import Q, QList, Strict, Table, Text
 
 GRAVITY = 9.81  # m/s^2, used for static loads throughout the project
 # MF scaling factors that may be zero or negative: the curvatures and the shifts (0 switches them off)
+# The MF 6.1 scaling factors a .tir file's [SCALING_COEFFICIENTS] may set (the tyre model reads these).
+SCALING_NAMES = (
+    "LFZO", "LCX", "LMUX", "LEX", "LKX", "LHX", "LVX", "LCY", "LMUY", "LEY", "LKY",
+    "LHY", "LVY", "LXAL", "LYKA", "LVYKA", "LSGKP", "LSGAL",
+)  # fmt: skip
 SIGNED_SCALING = ("LEX", "LEY", "LHX", "LVX", "LHY", "LVY", "LVYKA")
 
 # the compiled plant holds the engine maps and gear ratios as fixed-size tuples (vehicle.powertrain)
@@ -142,8 +147,6 @@ class Tyre(Strict):
     @field_validator("scaling")
     @classmethod
     def _scaling(cls, scaling: dict[str, float]) -> dict[str, float]:
-        from ..vehicle.tyre import SCALING_NAMES
-
         for name, factor in scaling.items():
             if name not in SCALING_NAMES:
                 raise ValueError(

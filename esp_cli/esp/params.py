@@ -42,7 +42,8 @@ SAMPLE_TIME_TOL_S = 1e-12  # a sample time within this of N plant steps is N pla
 
 
 class EspParamError(ValueError):
-    """An ESP parameter that cannot be used; ``field`` names it in the vehicle file (``esp.sample_time``)."""
+    """An ESP parameter that cannot be used: ``field`` names it in the vehicle file (``esp.sample_time``),
+    ``reason`` says why (the runner reports both as an InputError of the vehicle file)."""
 
     def __init__(self, field: str, message: str) -> None:
         super().__init__(f"{field}: {message}")

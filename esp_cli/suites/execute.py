@@ -23,7 +23,10 @@ from ..characteristics import single_track
 from ..constants import NO_TORQUE_LIMIT_NM, PLANT_STEP_S
 from ..driver.path import DriverParams
 from ..errors import InputError
-from ..esp.controller import N_CTRL_OUT, O_ACTIVE, O_BETA_DES, O_M, O_R_DES, VARIANT_IDS, ControllerParams, new_state
+from ..esp.controller import N_CTRL_OUT, O_ACTIVE, O_BETA_DES, O_M, O_R_DES, new_state, new_work
+from ..esp.params import CarData, EspParamError, car_data, params_record
+from ..esp.params import build_controller as build_esp
+from ..esp.params import characteristic_speed as esp_characteristic_speed
 from ..esp.reference import single_track_reference_series
 from ..maneuvers import registry
 from ..maneuvers.setup import Setup
@@ -101,7 +104,7 @@ class Context:
             no_esp(rows)
             if self.controller is None
             else self.controller._replace(
-                state=new_state(), records=np.full((rows, N_CTRL_OUT), np.nan), work=np.zeros((6, 4))
+                state=new_state(), records=np.full((rows, N_CTRL_OUT), np.nan), work=new_work()
             )
         )
         try:
@@ -196,89 +199,41 @@ def driver_params(spec: RunSpec, vehicle, plant) -> DriverParams:
     )
 
 
+def car_data_of(vehicle, plant) -> CarData:
+    """The car data the ESP is calibrated with: the vehicle file's data sheet, and the axle
+    cornering stiffnesses of its tyres at static load (the single-track model of the plant)."""
+    st = single_track(vehicle, plant)
+    return car_data(vehicle, st.c_front, st.c_rear)
+
+
 def characteristic_speed(vehicle, plant) -> float:
-    """The single-track characteristic speed (m/s), or the vehicle file's; 1e3 m/s when the car
-    does not understeer (only for the comparison metrics of runs without ESP)."""
-    v_ch = vehicle.esp.characteristic_speed or single_track(vehicle, plant).characteristic_speed
-    return v_ch if math.isfinite(v_ch) else 1e3
+    """The one v_ch (m/s) of the reference: the esp section's, else the car's single-track one
+    (:func:`esp_cli.esp.params.characteristic_speed`); used by the controller and, for every
+    variant alike, by the comparison metrics. InputError when the car does not understeer and the
+    file gives none."""
+    try:
+        return esp_characteristic_speed(car_data_of(vehicle, plant), vehicle.esp)
+    except EspParamError as exc:
+        raise InputError(vehicle.name, exc.field, exc.reason) from None
 
 
 def build_controller(spec: RunSpec, vehicle, plant) -> tuple[EspLoop, dict]:
-    """The controller of the run's variant from the vehicle's (and the suite's) ESP parameters,
-    and the record of those parameters as stored with each run."""
+    """The controller of the run's variant, built once per specification inside ``esp/`` from the
+    nominal car's data, its esp section and the suite's overrides; and the record of exactly the
+    parameters it runs with (stored with each run)."""
     e = vehicle.esp.model_copy(update=dict(spec.esp_overrides))
-    every = int(round(e.sample_time / PLANT_STEP_S))
-    if every < 1 or abs(every * PLANT_STEP_S - e.sample_time) > 1e-12:
-        raise InputError(
-            spec.vehicle_file,
-            "esp.sample_time",
-            f"{e.sample_time * 1e3:g} ms is not a multiple of the plant step {PLANT_STEP_S * 1e3:g} ms",
-        )
-    st = single_track(vehicle, plant)
-    v_ch = e.characteristic_speed or st.characteristic_speed
-    if not math.isfinite(v_ch):
-        raise InputError(
-            spec.vehicle_file,
-            "esp.characteristic_speed",
-            "the car does not understeer in the linear range: give the characteristic speed",
-        )
+    table = None
     if spec.variant == "redesigned":
         from ..calibration import ensure_table
 
         table = ensure_table(spec.vehicle_file, vehicle)
-        speeds, swas, r_table, beta_table = table.speeds, table.swas, table.yaw_rate, table.side_slip
-    else:
-        speeds = swas = np.array([0.0, 1.0])
-        r_table = beta_table = np.zeros((2, 2))
-    g, b = vehicle.geometry, vehicle.brakes
-    params = ControllerParams(
-        variant=float(VARIANT_IDS[spec.variant]),
-        sample_time=every * PLANT_STEP_S,
-        k_r=e.k_r,
-        beta_factor=e.beta_factor,
-        m_lim=e.m_lim,
-        m_th=e.m_th,
-        m_sat=e.m_sat or 0.0,
-        v_min=e.v_min,
-        p_up=e.p_up_rate,
-        p_down=e.p_down_rate,
-        p_max=e.p_max,
-        v_ch=v_ch,
-        engine_cut=1.0 if spec.variant in e.engine_cut_variants else 0.0,
-        cut_hold=e.engine_cut_hold,
-        cut_ramp=e.engine_cut_ramp,
-        torque_full=max(torque for _, torque in plant.full_load),
-        deadband_swa=e.deadband_swa,
-        deadband_ay=e.deadband_ay,
-        refined=1.0 if e.secondary_effect == "refined" else 0.0,
-        mass=vehicle.masses.mass,
-        yaw_inertia=vehicle.masses.yaw_inertia,
-        lf=g.cg_to_front_axle,
-        lr=g.cg_to_rear_axle,
-        c_front=st.c_front,
-        c_rear=st.c_rear,
-        wheelbase=g.wheelbase,
-        steer_ratio=vehicle.steering.ratio,
-        track_f=g.track_front,
-        track_r=g.track_rear,
-        re_f=plant.p.re_f,
-        re_r=plant.p.re_r,
-        gain_f=b.torque_gain_front,
-        gain_r=b.torque_gain_rear,
-    )
-    loop = EspLoop(
-        every,
-        params,
-        new_state(),
-        np.ascontiguousarray(speeds),
-        np.ascontiguousarray(swas),
-        np.ascontiguousarray(r_table),
-        np.ascontiguousarray(beta_table),
-        np.zeros((6, 4)),
-        np.full((1, N_CTRL_OUT), np.nan),
-    )
-    record = e.model_dump(mode="json") | {"characteristic_speed_used": v_ch}
-    return loop, record
+    try:
+        built = build_esp(car_data_of(vehicle, plant), e, spec.variant, PLANT_STEP_S, table)
+    except EspParamError as exc:
+        raise InputError(spec.vehicle_file, exc.field, exc.reason) from None
+    loop = EspLoop(built.every, built.params, new_state(), built.speeds, built.swas, built.r_table,
+                   built.beta_table, new_work(), np.full((1, N_CTRL_OUT), np.nan))  # fmt: skip
+    return loop, params_record(built.params)
 
 
 # --------------------------------------------------------------------------- one run

@@ -64,12 +64,13 @@ Stages. ``plant_step`` is a chain of inlined stages, each a pure function of its
 that returns a named tuple (``plant_step`` writes the results back into the state), apart
 from the two publishing stages, which write the sensor record:
 
+    body_state -> Body      the chassis states at t (pose, velocities, roll)
     steering  -> Steer      clipped steering-wheel angle, kinematic front toe (tangents)
     loads     -> Loads      per-wheel F_z: static share, longitudinal and lateral transfer
     for each wheel (FL, FR, RL, RR):
       contact -> Contact    toe with compliance steer, contact velocities, relaxed slips, forces
-      brakes  -> Brake      braking slip, ABS phase and ceiling, wheel pressure
       publish_wheel         the wheel's slots of the sensor record at t
+      brakes  -> Brake      ABS phase and ceiling, wheel pressure
     wheels    -> Wheels     driveline and engine, wheel spin, gear shift
     chassis   -> Chassis    body accelerations, yaw moment, roll acceleration
     publish_chassis         the chassis slots of the sensor record at t
@@ -181,6 +182,19 @@ class Plant(NamedTuple):
     gears: tuple  # MAX_GEARS ratios, 0.0 past the top gear
 
 
+class Body(NamedTuple):
+    """Result of :func:`body_state`: the chassis states at t that the stages share."""
+
+    psi: float  # yaw angle, rad
+    vx: float  # body-frame velocity of the CoG, m/s
+    vy: float
+    r: float  # yaw rate, rad/s
+    phi: float  # roll angle, rad
+    phi_dot: float  # roll rate, rad/s
+    cos_psi: float
+    sin_psi: float
+
+
 class Steer(NamedTuple):
     """Result of :func:`steering`."""
 
@@ -205,6 +219,7 @@ class Contact(NamedTuple):
     mu: float  # road friction under the contact point
     speed: float  # |V_cx|, contact-point speed along the wheel, m/s
     vsx: float  # longitudinal slip velocity V_cx - omega R_e, m/s
+    slip: float  # braking slip V_sx / max(|V_cx|, 0.1 m/s), > 0 braking (the record has it negated)
     kappa: float  # relaxed longitudinal slip at t + dt
     alpha: float  # relaxed slip angle at t + dt, rad
     fx: float  # longitudinal tyre force in the wheel frame, N
@@ -219,7 +234,6 @@ class Contact(NamedTuple):
 class Brake(NamedTuple):
     """Result of :func:`brakes`, one wheel; the states at t + dt."""
 
-    slip: float  # braking slip V_sx / max(|V_cx|, 0.1 m/s), > 0 braking (the record has it negated)
     mode: float  # ABS phase (brakes.ABS_OFF ... ABS_REAPPLY)
     ceiling: float  # ABS pressure ceiling, bar
     pressure: float  # wheel brake pressure, bar
@@ -297,6 +311,20 @@ def is_diverged(state) -> bool:
 
 
 @hot(inline=True)
+def body_state(state) -> Body:
+    """The chassis states at t, read once: the stages after the wheel loop would otherwise
+    read them again behind the loop's writes to the state, and the order in which a step
+    reads its inputs decides how fast-math re-associates its sums (kept as it was)."""
+    vx = state[s.VX]
+    vy = state[s.VY]
+    r = state[s.R]
+    psi = state[s.PSI]
+    phi = state[s.PHI]
+    phid = state[s.PHI_DOT]
+    return Body(psi, vx, vy, r, phi, phid, math.cos(psi), math.sin(psi))
+
+
+@hot(inline=True)
 def steering(act, p: PlantParams) -> Steer:
     """Steering-wheel angle delta_SW (rad) clipped to +-max_swa, and the kinematic front toe
 
@@ -310,7 +338,7 @@ def steering(act, p: PlantParams) -> Steer:
 
 
 @hot(inline=True)
-def loads(state, p: PlantParams) -> Loads:
+def loads(body: Body, state, p: PlantParams) -> Loads:
     """Vertical wheel loads (N) from the static share and the lagged load transfers:
 
         dF_z,long = m a_x* h / l                                  (half per wheel, front -, rear +)
@@ -321,8 +349,8 @@ def loads(state, p: PlantParams) -> Loads:
     c, d the axle's roll stiffness (N m/rad) and damping (N m s/rad), h_rc its roll-centre
     height and T its track (m). In a steady corner with phi = m_s h' a_y / (c_F + c_R)
     (gravity's share of the roll moment left out) T_F dF_z,F + T_R dF_z,R = m h a_y."""
-    phi = state[s.PHI]
-    phid = state[s.PHI_DOT]
+    phi = body.phi
+    phid = body.phi_dot
     dfz_long = p.mass * state[s.AX_LT] * p.cg_height / p.wheelbase
     ay_lt = state[s.AY_LT]
     dfz_f = (
@@ -343,7 +371,7 @@ def loads(state, p: PlantParams) -> Loads:
 
 
 @hot(inline=True)
-def contact(state, i, steer: Steer, fz, cpsi, spsi, plant: Plant, mu_default, patches, dt, publish) -> Contact:
+def contact(body: Body, state, i, steer: Steer, fz, plant: Plant, mu_default, patches, dt, publish) -> Contact:
     """Wheel ``i``'s contact patch over one step: toe, slip velocities, relaxed slips, forces.
 
     Toe: delta_i = delta_kin,i - e_axle F_y,i(t - dt) (front: kinematic toe from ``steer``;
@@ -352,7 +380,9 @@ def contact(state, i, steer: Steer, fz, cpsi, spsi, plant: Plant, mu_default, pa
     frame, with (v_x, v_y, r) of the chassis (m/s, rad/s),
 
         V_cx = (v_x - r y_i) cos delta + (v_y + r x_i) sin delta
-        V_cy = -(v_x - r y_i) sin delta + (v_y + r x_i) cos delta,    V_sx = V_cx - omega R_e.
+        V_cy = -(v_x - r y_i) sin delta + (v_y + r x_i) cos delta,    V_sx = V_cx - omega R_e,
+
+    and the braking slip V_sx / max(|V_cx|, 0.1 m/s) (> 0 braking).
 
     Friction mu from the road at the contact point (road frame via psi). Relaxation,
     implicit in the |V_cx| decay: k' = (k - dt/sigma_k V_sx) / (1 + dt/sigma_k |V_cx|),
@@ -363,9 +393,11 @@ def contact(state, i, steer: Steer, fz, cpsi, spsi, plant: Plant, mu_default, pa
     (F_x cos delta - F_y sin delta, F_x sin delta + F_y cos delta), N, and its yaw moment
     x_i F_y,body - y_i F_x,body, N m."""
     p = plant.p
-    vx = state[s.VX]
-    vy = state[s.VY]
-    r = state[s.R]
+    vx = body.vx
+    vy = body.vy
+    r = body.r
+    cpsi = body.cos_psi
+    spsi = body.sin_psi
     inv_dt = 1.0 / dt
     front = i < 2
     left = i % 2 == 0
@@ -444,7 +476,8 @@ def contact(state, i, steer: Steer, fz, cpsi, spsi, plant: Plant, mu_default, pa
 
     fxb = fx * cd - fy * sd
     fyb = fx * sd + fy * cd
-    return Contact(delta, mu, speed, vsx, kappa_new, alpha_new, fx, fy, f.dx, f.dy, fxb, fyb, xi * fyb - yi * fxb)
+    slip = vsx / max(speed, 0.1)
+    return Contact(delta, mu, speed, vsx, slip, kappa_new, alpha_new, fx, fy, f.dx, f.dy, fxb, fyb, xi * fyb - yi * fxb)
 
 
 @hot(inline=True)
@@ -452,7 +485,7 @@ def brakes(state, act, i, fz, tyre: Contact, plant: Plant, dt) -> Brake:
     """Wheel ``i``'s braking slip, ABS and hydraulics over one step (the pressure acts on the
     wheel from the next step).
 
-    Braking slip s = V_sx / max(|V_cx|, 0.1 m/s) (> 0 braking), its rate (s - s(t - dt)) / dt
+    Braking slip s from :func:`contact` (> 0 braking), its rate (s - s(t - dt)) / dt
     in 1/s. Command p* = min(max(p_driver k_axle, p_ESP,i, 0), p_max) in bar, k_axle 1 front
     and the rear pressure ratio rear. The ABS (:func:`.brakes.abs_update`) regulates s around
     the tyre's peak slip s_pk(F_z, mu) and caps p* by its ceiling; s_pk is found again only
@@ -462,7 +495,7 @@ def brakes(state, act, i, fz, tyre: Contact, plant: Plant, dt) -> Brake:
     (:func:`.brakes.hydraulics_update`)."""
     p = plant.p
     front = i < 2
-    brake_slip = tyre.vsx / max(tyre.speed, 0.1)
+    brake_slip = tyre.slip
     p_driver = act[s.P_DRIVER] * (1.0 if front else p.rear_ratio)
     p_command = min(max(p_driver, act[s.P_ESP + i], 0.0), p.p_max)
     slip_rate = (brake_slip - state[s.SLIP_PREV + i]) * (1.0 / dt)
@@ -488,11 +521,11 @@ def brakes(state, act, i, fz, tyre: Contact, plant: Plant, dt) -> Brake:
     )  # fmt: skip
     target = p_command if step.mode == 0.0 else min(p_command, step.ceiling)
     pressure = hydraulics_update(state[s.P_WHEEL + i], target, p.tau_brake, p.build_rate, p.release_rate, p.p_max, dt)
-    return Brake(brake_slip, step.mode, step.ceiling, pressure, pk_slip, pk_fz, pk_mu)
+    return Brake(step.mode, step.ceiling, pressure, pk_slip, pk_fz, pk_mu)
 
 
 @hot(inline=True)
-def publish_wheel(sensor, state, i, fz, tyre: Contact, brake: Brake, publish) -> None:
+def publish_wheel(sensor, state, i, fz, tyre: Contact, publish) -> None:
     """Write wheel ``i``'s slots of the sensor record at t: toe (if ``publish``), spin speed,
     F_z, D_y (F_max), D_x, F_x, F_y (N, wheel frame), road mu, kinematic slip, wheel pressure
     (bar) and whether the ABS limits it. Called before the wheel's states move to t + dt."""
@@ -505,7 +538,7 @@ def publish_wheel(sensor, state, i, fz, tyre: Contact, brake: Brake, publish) ->
     sensor[s.S_FY + i] = tyre.fy
     sensor[s.S_OMEGA + i] = state[s.OMEGA + i]
     sensor[s.S_MU + i] = tyre.mu
-    sensor[s.S_SLIP + i] = -brake.slip  # < 0 braking, as the tyre's kappa
+    sensor[s.S_SLIP + i] = -tyre.slip  # < 0 braking, as the tyre's kappa
     sensor[s.S_P + i] = state[s.P_WHEEL + i]
     sensor[s.S_ABS + i] = 1.0 if state[s.ABS_MODE + i] != 0.0 else 0.0
 
@@ -588,7 +621,7 @@ def wheels(state, act, sensor, plant: Plant, dt) -> Wheels:
 
 
 @hot(inline=True)
-def chassis(state, act, fx_sum, fy_sum, mz_tyres, p: PlantParams) -> Chassis:
+def chassis(body: Body, act, fx_sum, fy_sum, mz_tyres, p: PlantParams) -> Chassis:
     """Body accelerations at t from the summed body-frame tyre forces (N) and yaw moment (N m):
 
         a_x = (sum F_x - 1/2 rho c_d A v_x |v_x|) / m      a_y = sum F_y / m      (m/s^2)
@@ -597,9 +630,9 @@ def chassis(state, act, fx_sum, fy_sum, mz_tyres, p: PlantParams) -> Chassis:
 
     a_x, a_y are the body-frame accelerations without the centripetal terms (r v_y, -r v_x),
     which :func:`integrate` adds."""
-    vx = state[s.VX]
-    phi = state[s.PHI]
-    phid = state[s.PHI_DOT]
+    vx = body.vx
+    phi = body.phi
+    phid = body.phi_dot
     f_aero = p.drag_factor * vx * abs(vx)
     ax = (fx_sum - f_aero) / p.mass
     ay = fy_sum / p.mass
@@ -612,16 +645,16 @@ def chassis(state, act, fx_sum, fy_sum, mz_tyres, p: PlantParams) -> Chassis:
 
 
 @hot(inline=True)
-def publish_chassis(sensor, state, act, swa, acc: Chassis, wheel: Wheels, publish) -> None:
+def publish_chassis(sensor, body: Body, state, act, swa, acc: Chassis, wheel: Wheels, publish) -> None:
     """Write the chassis slots of the sensor record at t: time, pose, velocities, speed and
     side slip beta = atan2(v_y, v_x) (if ``publish``), accelerations, yaw rate, the clipped
     steering-wheel angle, roll, the engine (torque, speed, gear) and the ESP's inputs."""
-    vx = state[s.VX]
-    vy = state[s.VY]
+    vx = body.vx
+    vy = body.vy
     sensor[s.S_T] = state[s.TIME]
     sensor[s.S_X] = state[s.X]
     sensor[s.S_Y] = state[s.Y]
-    sensor[s.S_PSI] = state[s.PSI]
+    sensor[s.S_PSI] = body.psi
     sensor[s.S_VX] = vx
     sensor[s.S_VY] = vy
     if publish:
@@ -629,9 +662,9 @@ def publish_chassis(sensor, state, act, swa, acc: Chassis, wheel: Wheels, publis
         sensor[s.S_BETA] = math.atan2(vy, vx) if vx * vx + vy * vy > 1e-12 else 0.0
     sensor[s.S_AX] = acc.ax
     sensor[s.S_AY] = acc.ay
-    sensor[s.S_R] = state[s.R]
+    sensor[s.S_R] = body.r
     sensor[s.S_SWA] = swa
-    sensor[s.S_PHI] = state[s.PHI]
+    sensor[s.S_PHI] = body.phi
     sensor[s.S_ENGINE_TORQUE] = wheel.engine_torque
     sensor[s.S_ENGINE_SPEED] = wheel.engine_speed
     sensor[s.S_GEAR] = state[s.GEAR]
@@ -640,7 +673,7 @@ def publish_chassis(sensor, state, act, swa, acc: Chassis, wheel: Wheels, publis
 
 
 @hot(inline=True)
-def integrate(state, acc: Chassis, cpsi, spsi, p: PlantParams, dt) -> Motion:
+def integrate(body: Body, state, acc: Chassis, p: PlantParams, dt) -> Motion:
     """Chassis states at t + dt, semi-implicit (symplectic) Euler: velocities first,
 
         v_x' = v_x + dt (a_x + r v_y)    v_y' = v_y + dt (a_y - r v_x)    r' = r + dt M_z / J_z
@@ -649,22 +682,24 @@ def integrate(state, acc: Chassis, cpsi, spsi, p: PlantParams, dt) -> Motion:
     then positions with the new velocities (psi' = psi + dt r', x' = x + dt (v_x' cos psi -
     v_y' sin psi), y' = y + dt (v_x' sin psi + v_y' cos psi), phi' = phi + dt dphi/dt'), and
     the load-transfer lags a* by implicit Euler, a*' = a* + (a - a*) dt / (tau + dt), tau the
-    pitch resp. lateral time constant. ``cpsi``, ``spsi``: cos and sin of psi at t."""
-    vx = state[s.VX]
-    vy = state[s.VY]
-    r = state[s.R]
+    pitch resp. lateral time constant."""
+    vx = body.vx
+    vy = body.vy
+    r = body.r
+    cpsi = body.cos_psi
+    spsi = body.sin_psi
     vx_new = vx + dt * (acc.ax + r * vy)
     vy_new = vy + dt * (acc.ay - r * vx)
     r_new = r + dt * acc.mz / p.yaw_inertia
-    phid_new = state[s.PHI_DOT] + dt * acc.roll_acc
+    phid_new = body.phi_dot + dt * acc.roll_acc
     return Motion(
         x=state[s.X] + dt * (vx_new * cpsi - vy_new * spsi),
         y=state[s.Y] + dt * (vx_new * spsi + vy_new * cpsi),
-        psi=state[s.PSI] + dt * r_new,
+        psi=body.psi + dt * r_new,
         vx=vx_new,
         vy=vy_new,
         r=r_new,
-        phi=state[s.PHI] + dt * phid_new,
+        phi=body.phi + dt * phid_new,
         phi_dot=phid_new,
         ax_lag=state[s.AX_LT] + (acc.ax - state[s.AX_LT]) * dt / (p.tau_pitch + dt),
         ay_lag=state[s.AY_LT] + (acc.ay - state[s.AY_LT]) * dt / (p.tau_lat + dt),
@@ -679,35 +714,34 @@ def plant_step(state, act, plant, mu_default, patches, dt, sensor, publish=True)
     ``publish=False`` skips the record's pure outputs that cost trigonometry (front toe
     angles, beta, v) on steps where nobody reads them; every other slot is written."""
     p = plant.p
-    cpsi = math.cos(state[s.PSI])
-    spsi = math.sin(state[s.PSI])
+    body = body_state(state)
     steer = steering(act, p)
-    load = loads(state, p)
+    load = loads(body, state, p)
     fx_sum = 0.0
     fy_sum = 0.0
     mz = 0.0
     for i in range(4):
         fz = load.fz[i]
-        tyre = contact(state, i, steer, fz, cpsi, spsi, plant, mu_default, patches, dt, publish)
-        brake = brakes(state, act, i, fz, tyre, plant, dt)
-        publish_wheel(sensor, state, i, fz, tyre, brake, publish)
+        tyre = contact(body, state, i, steer, fz, plant, mu_default, patches, dt, publish)
         state[s.KAPPA + i] = tyre.kappa
         state[s.ALPHA + i] = tyre.alpha
         state[s.FY_PREV + i] = tyre.fy
-        state[s.SLIP_PREV + i] = brake.slip
+        fx_sum += tyre.fx_body
+        fy_sum += tyre.fy_body
+        mz += tyre.mz
+        publish_wheel(sensor, state, i, fz, tyre, publish)
+        brake = brakes(state, act, i, fz, tyre, plant, dt)
+        state[s.SLIP_PREV + i] = tyre.slip
         state[s.ABS_MODE + i] = brake.mode
         state[s.P_ABS + i] = brake.ceiling
         state[s.P_WHEEL + i] = brake.pressure
         state[s.PEAK_SLIP + i] = brake.peak_slip
         state[s.PEAK_FZ + i] = brake.peak_fz
         state[s.PEAK_MU + i] = brake.peak_mu
-        fx_sum += tyre.fx_body
-        fy_sum += tyre.fy_body
-        mz += tyre.mz
     wheel = wheels(state, act, sensor, plant, dt)
-    acc = chassis(state, act, fx_sum, fy_sum, mz, p)
-    publish_chassis(sensor, state, act, steer.swa, acc, wheel, publish)
-    motion = integrate(state, acc, cpsi, spsi, p, dt)
+    acc = chassis(body, act, fx_sum, fy_sum, mz, p)
+    publish_chassis(sensor, body, state, act, steer.swa, acc, wheel, publish)
+    motion = integrate(body, state, acc, p, dt)
     state[s.OMEGA] = wheel.omega_fl
     state[s.OMEGA + 1] = wheel.omega_fr
     state[s.OMEGA + 2] = wheel.omega_rl

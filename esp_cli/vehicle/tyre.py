@@ -45,6 +45,7 @@ import math
 from pathlib import Path
 from typing import NamedTuple
 
+from ..config.vehicle import SCALING_NAMES  # the .tir format's names: data, kept with the schema
 from ..jit import hot
 from .tir import read_tir
 from .trig import atan, cos_c_atan, sin, sin_n_atan  # atan, sin: within 2 ulp of libm, 2-4x faster
@@ -52,10 +53,6 @@ from .trig import atan, cos_c_atan, sin, sin_n_atan  # atan, sin: within 2 ulp o
 _EPS = 1e-9  # avoids division by zero in B = K / (C D) at zero load
 
 # Scaling factors of MF 6.1 that this implementation uses; all default to 1.
-SCALING_NAMES = (
-    "LFZO", "LCX", "LMUX", "LEX", "LKX", "LHX", "LVX", "LCY", "LMUY", "LEY", "LKY",
-    "LHY", "LVY", "LXAL", "LYKA", "LVYKA", "LSGKP", "LSGAL",
-)  # fmt: skip
 
 
 class MFTyre(NamedTuple):
