@@ -59,9 +59,8 @@ from esp_cli.cli import app, check
 from esp_cli.config import units
 from esp_cli.config.maneuver import Maneuver, ManeuverType
 from esp_cli.config.suite import Suite
-from esp_cli.config.vehicle import Vehicle
+from esp_cli.config.vehicle import SCALING_NAMES, Vehicle
 from esp_cli.errors import InputError
-from esp_cli.config.vehicle import SCALING_NAMES
 
 # --------------------------------------------------------------------------- settings
 

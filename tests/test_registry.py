@@ -9,8 +9,8 @@ import re
 
 import numpy as np
 import yaml
-from conftest import BMW
 
+from conftest import BMW
 from esp_cli import metrics, store, suites
 from esp_cli.characteristics import single_track
 from esp_cli.constants import PLANT_STEP_S
