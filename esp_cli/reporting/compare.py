@@ -159,8 +159,8 @@ def prepare(runs: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
     leaves = pd.DataFrame([_leaves(c) for c in runs["config_json"]], index=runs.index)
     names = leaves.pop("_name") if "_name" in leaves else pd.Series(None, index=runs.index, dtype=object)
     runs["comparison"] = [
-        c if isinstance(c, str) else _comparison_of(r) for c, (_, r) in zip(leaves.pop("_comparison"), runs.iterrows(),
-                                                                            strict=True)
+        c if isinstance(c, str) else _comparison_of(r)
+        for c, (_, r) in zip(leaves.pop("_comparison"), runs.iterrows(), strict=True)
     ]
     runs["kpi_columns"] = leaves.pop("_kpi")
     runs["base"] = [n if isinstance(n, str) else base_name(m) for n, m in zip(names, runs["maneuver"], strict=True)]
