@@ -181,11 +181,8 @@ def _bmw(v: float):
 # --- random problems ---------------------------------------------------------------------------
 
 
-def test_random_count(random_cases):
-    assert len(random_cases) >= 1000
-
-
 def test_random_against_polished_scipy(random_cases):
+    assert len(random_cases) >= 1000  # the draws the fixture promises (1200), not fewer
     errors = [_rel(p, p_ref) for _, _, _, _, p, _, _, p_ref, _ in random_cases]
     assert max(errors) <= RTOL, max(errors)
     gain_errors = [_rel(k, k_ref) for *_, k, _, _, k_ref in random_cases]

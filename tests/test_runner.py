@@ -17,7 +17,6 @@ import yaml
 from conftest import BMW
 from esp_cli import store, suites
 from esp_cli.bundled import bundled_dir
-from esp_cli.maneuvers.signals import swd_amplitudes
 
 MANEUVERS = bundled_dir("maneuvers")
 
@@ -95,7 +94,10 @@ def test_sine_with_dwell_series_rows(tmp_path):
     swd = [r.row for r in results if r.row["maneuver_type"] == "sine_with_dwell"]
     assert len(sis) == 2  # the SIS search runs both directions
     a = np.mean([row["sis_a_deg"] for row in sis])
-    expected = np.degrees(swd_amplitudes(math.radians(a)))
+    # FMVSS 126 S7.9 written out here (not the production function): 1.5A in steps of 0.5A up to
+    # the final amplitude max(6.5A, 270 deg) (300 deg when 6.5A > 300 deg), which is the last run
+    final = 300.0 if 6.5 * a > 300.0 else max(6.5 * a, 270.0)
+    expected = [k * a / 2 for k in range(3, 1000) if k * a / 2 < final - 1e-7] + [final]
     np.testing.assert_allclose([row["amplitude_deg"] for row in swd], expected, rtol=1e-9)
     assert {row["series"] for row in swd} == {"Sine with dwell (FMVSS 126), 80 km/h: left"}
     verdict = "pass" if all(row["swd_pass"] for row in swd) else "fail"

@@ -415,9 +415,17 @@ def test_polars_reads_the_store(written):
     assert ts["t"].to_list() == pytest.approx(series["a1"]["t"].tolist(), abs=1e-15)
 
 
-def test_run_schema_is_the_column_list():
-    assert st.RUN_SCHEMA.names == list(st.RUN_COLUMNS)
-    assert st.RUN_COLUMNS["cone_hits"] == pa.int64()
-    assert st.RUN_COLUMNS["swd_pass"] == pa.bool_()
-    assert pa.types.is_timestamp(st.RUN_COLUMNS["created_utc"])
-    assert set(st.RUN_REQUIRED) <= set(st.ID_COLUMNS)
+def test_runs_files_carry_design_section_7_columns_and_types(tmp_path):
+    """DESIGN §7's runs contract, read from a file on disk (not from the column list the writer
+    uses): the identification columns with their types, and a metric left out is a typed null."""
+    st.write_run(tmp_path, lane_change_row("r1", "none", cone_hits=2), make_timeseries(5, 1))
+    schema = pq.read_schema(tmp_path / "runs" / "r1.parquet")
+    want = {"run_id": pa.string(), "suite": pa.string(), "maneuver": pa.string(), "vehicle": pa.string(),
+            "variant": pa.string(), "mu": pa.float64(), "speed_mps": pa.float64(), "status": pa.string(),
+            "series": pa.string(), "amplitude_deg": pa.float64(), "direction": pa.string(),
+            "series_verdict": pa.string(), "cone_hits": pa.int64(), "swd_pass": pa.bool_()}  # fmt: skip
+    for name, typ in want.items():
+        assert schema.field(name).type == typ, name
+    assert pa.types.is_timestamp(schema.field("created_utc").type) and schema.field("created_utc").type.tz == "UTC"
+    table = pq.read_table(tmp_path / "runs" / "r1.parquet")
+    assert table.column("swd_pass")[0].as_py() is None and table.column("cone_hits")[0].as_py() == 2
