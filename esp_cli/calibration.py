@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from .constants import NO_TORQUE_LIMIT_NM, PLANT_STEP_S
 from .desired_table import (
     FLAG_NOT_STEADY,
     FLAG_SPUN,
@@ -49,7 +50,7 @@ from .vehicle import signals as s
 from .vehicle.model import initial_state, load_vehicle
 from .vehicle.plant import plant_step
 
-DT = 1e-3
+DT = PLANT_STEP_S
 STEP_RATE = math.radians(200.0)  # rad/s, ramp between grid angles
 WINDOW = 0.25  # s
 TIMEOUT = 4.0  # s after the ramp
@@ -73,7 +74,7 @@ def _sweep_one(plant, state, speed, swa_grid, mu, patches, out):
     """Sweep one speed from ``state``; out[k, :] = (r, beta, a_y, flag) for grid angle k."""
     sensor = np.zeros(s.N_SENSOR)
     act = np.zeros(s.N_ACT)
-    act[s.TORQUE_LIMIT] = 1e6
+    act[s.TORQUE_LIMIT] = NO_TORQUE_LIMIT_NM
     act[s.CLUTCH] = 1.0
     integral = 0.0
     swa = 0.0

@@ -11,6 +11,7 @@ from typing import Annotated
 import typer
 
 from . import __version__
+from .constants import G
 from .errors import InputError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__, pretty_exceptions_enable=False)
@@ -49,7 +50,7 @@ def _vehicle_summary(path: Path) -> str:
     g = vehicle.geometry
     st = SingleTrack(vehicle.masses.mass, g.cg_to_front_axle, g.cg_to_rear_axle, c_f, c_r)
     front = 100 * g.cg_to_rear_axle / g.wheelbase
-    eg = math.degrees(st.understeer_gradient) * 9.81  # deg/g at the road wheels
+    eg = math.degrees(st.understeer_gradient) * G  # deg/g at the road wheels
     return (
         f"{path}: vehicle '{vehicle.name}': {vehicle.masses.mass:.0f} kg, wheelbase {g.wheelbase:.3f} m, "
         f"axle load {front:.0f}:{100 - front:.0f}, {vehicle.powertrain.driven_axle}-wheel drive, "

@@ -42,7 +42,7 @@ import pandas as pd
 from scipy import signal
 from scipy.integrate import cumulative_trapezoid, trapezoid
 
-G = 9.81  # m/s^2, the g of every "x g" figure here (STANDARDS §1 uses 0.3 g = 2.942 m/s^2)
+from .constants import G  # the g of every "x g" figure here (STANDARDS §1 uses 0.3 g = 2.943 m/s^2)
 
 RUN_OK = "ok"
 RUN_SPUN = "spun"

@@ -78,6 +78,7 @@ import re
 import uuid
 from collections.abc import Iterable, Mapping
 from datetime import UTC, datetime
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -171,6 +172,23 @@ METRIC_COLUMNS: dict[str, pa.DataType] = {
 
 RUN_COLUMNS: dict[str, pa.DataType] = {**ID_COLUMNS, **METRIC_COLUMNS}
 RUN_SCHEMA: pa.Schema = pa.schema(list(RUN_COLUMNS.items()))
+
+_TYPES = {"float64": pa.float64(), "int64": pa.int64(), "bool": pa.bool_()}
+
+
+def register_metric_columns(columns: Mapping[str, str]) -> None:
+    """Add a maneuver type's own metric columns (name -> ``float64``, ``int64`` or ``bool``),
+    appended after the built-in ones; a name already there must keep its type. Files written
+    with them keep them: :func:`read_runs` reads every column a file has, registered or not."""
+    global RUN_SCHEMA
+    for name, kind in columns.items():
+        if kind not in _TYPES:
+            raise ValueError(f"metric column {name!r}: type {kind!r} is not one of {', '.join(_TYPES)}")
+        if name in RUN_COLUMNS and RUN_COLUMNS[name] != _TYPES[kind]:
+            raise ValueError(f"metric column {name!r} exists as {RUN_COLUMNS[name]}, not {kind}")
+        METRIC_COLUMNS.setdefault(name, _TYPES[kind])
+        RUN_COLUMNS.setdefault(name, _TYPES[kind])
+    RUN_SCHEMA = pa.schema(list(RUN_COLUMNS.items()))
 
 # A runs row without these cannot be found again by a report.
 RUN_REQUIRED: tuple[str, ...] = ("run_id", "maneuver", "vehicle", "variant", "status")
@@ -488,14 +506,32 @@ def read_runs(store: Path | str, **filters: Any) -> pd.DataFrame:
     if not files:
         raise InputError(store, None, f"the results store holds no runs ({RUNS_DIR}/ has no .parquet file)")
     expr = _filter_expression(filters)
-    # The explicit schema reads files written before a metric was added (null there) and fixes the order.
+    # The explicit schema reads files written before a metric was added (null there) and fixes the
+    # order; a maneuver type's own columns that this process has not registered are added after it.
     try:
-        table = ds.dataset([str(p) for p in files], schema=RUN_SCHEMA, format="parquet").to_table(filter=expr)
+        schema = _store_schema(files)
+        table = ds.dataset([str(p) for p in files], schema=schema, format="parquet").to_table(filter=expr)
     except (pa.ArrowException, OSError) as exc:
         bad = next((p for p in files if not _readable(p)), store / RUNS_DIR)
         raise InputError(bad, None, f"not a readable run file of this store: {exc}") from None
     frame = table.to_pandas(types_mapper=_nullable_dtype)
     return frame.sort_values(["created_utc", "run_id"], kind="stable").reset_index(drop=True)
+
+
+def _store_schema(files: list[Path]) -> pa.Schema:
+    """RUN_SCHEMA, then any column a file has beyond it (each file's schema read once per version)."""
+    extra: dict[str, pa.DataType] = {}
+    for path in files:
+        st = path.stat()
+        for field in _file_schema(str(path), st.st_mtime_ns, st.st_size):
+            if field.name not in RUN_COLUMNS and field.name not in extra:
+                extra[field.name] = field.type
+    return pa.schema([*RUN_SCHEMA, *(pa.field(k, v) for k, v in extra.items())])
+
+
+@lru_cache(maxsize=100_000)
+def _file_schema(path: str, mtime_ns: int, size: int) -> pa.Schema:
+    return pq.read_schema(path)
 
 
 def _readable(path: Path) -> bool:

@@ -6,6 +6,8 @@ higher one, and the report and the configuration import only what their rooms al
 from __future__ import annotations
 
 import ast
+import re
+import shutil
 from pathlib import Path
 
 import esp_cli
@@ -34,19 +36,21 @@ LAYERS: list[tuple[str, ...]] = [
     ("esp_cli.api", "esp_cli.cli", "esp_cli.demo", "esp_cli.__main__"),
 ]  # fmt: skip
 
-# Rooms with a narrower allowance than "anything below".
+# Rooms with a narrower allowance than "anything below", checked over everything a room's modules
+# reach through the package (an import of an import counts).
+_FOUNDATION = ("esp_cli", "esp_cli.errors", "esp_cli.constants", "esp_cli.kpi")
 ONLY: dict[str, tuple[str, ...]] = {
     # the configuration imports no numerics of the plant, the ESP or anything else above it
-    "esp_cli.config": LAYERS[0] + LAYERS[1],
-    # the report reads the store and nothing of the simulation
-    "esp_cli.reporting": LAYERS[0] + ("esp_cli.store", "esp_cli.reporting"),
+    "esp_cli.config": _FOUNDATION + ("esp_cli.config",),
+    # the report reads the store (and the KPI names) and nothing of the simulation
+    "esp_cli.reporting": _FOUNDATION + ("esp_cli.store", "esp_cli.reporting"),
     # the ESP sees the plant only through the neutral contract
-    "esp_cli.esp": LAYERS[0] + LAYERS[1] + ("esp_cli.esp", "esp_cli.desired_table"),
+    "esp_cli.esp": LAYERS[0] + ("esp_cli.config", "esp_cli.esp", "esp_cli.desired_table"),
 }
 
 
-def _module_name(path: Path) -> str:
-    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+def _module_name(path: Path, root: Path) -> str:
+    parts = path.relative_to(root.parent).with_suffix("").parts
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
@@ -54,20 +58,23 @@ def _matches(name: str, prefix: str) -> bool:
     return name == prefix or name.startswith(prefix + ".")
 
 
+def _in(name: str, prefixes) -> bool:
+    # "esp_cli" stands for the package itself only: a module listed nowhere is an error
+    return any(name == p if p == "esp_cli" else _matches(name, p) for p in prefixes)
+
+
 def layer_of(name: str) -> int:
     best, best_len = -1, -1
     for k, prefixes in enumerate(LAYERS):
         for prefix in prefixes:
-            # "esp_cli" stands for the package itself only: a module listed nowhere is an error
-            hit = name == prefix if prefix == "esp_cli" else _matches(name, prefix)
-            if hit and len(prefix) > best_len:
+            if _in(name, (prefix,)) and len(prefix) > best_len:
                 best, best_len = k, len(prefix)
     return best
 
 
-def imports_of(path: Path) -> list[tuple[int, str]]:
+def imports_of(path: Path, root: Path) -> list[tuple[int, str]]:
     """(line, absolute module name) of every esp_cli import in the file."""
-    name = _module_name(path)
+    name = _module_name(path, root)
     package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
     out = []
     for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
@@ -84,56 +91,64 @@ def imports_of(path: Path) -> list[tuple[int, str]]:
                 continue
             # "from . import store" names a module: check that one
             for alias in node.names:
-                candidate = f"{target}.{alias.name}"
-                is_module = (PACKAGE.parent / candidate.replace(".", "/")).with_suffix(".py").exists() or (
-                    PACKAGE.parent / candidate.replace(".", "/")
-                ).is_dir()
-                out.append((node.lineno, candidate if is_module else target))
+                candidate = root.parent / f"{target}.{alias.name}".replace(".", "/")
+                is_module = candidate.with_suffix(".py").exists() or candidate.is_dir()
+                out.append((node.lineno, f"{target}.{alias.name}" if is_module else target))
     return out
 
 
-def violations() -> list[str]:
+def violations(root: Path = PACKAGE) -> list[str]:
+    graph: dict[str, list[tuple[int, str]]] = {}
+    for path in sorted(root.rglob("*.py")):
+        if "bundled" not in path.relative_to(root).parts:
+            name = _module_name(path, root)
+            # the package's door: `import esp_cli` offers the API through __getattr__, on first use only
+            graph[name] = [(n, t) for n, t in imports_of(path, root) if not (name == "esp_cli" and t == "esp_cli.api")]
     found = []
-    for path in sorted(PACKAGE.rglob("*.py")):
-        if "bundled" in path.parts:
-            continue
-        name = _module_name(path)
+    for name, imports in graph.items():
         mine = layer_of(name)
         assert mine >= 0, f"{name} is in no layer: add it to LAYERS"
-        allowed = next((v for k, v in ONLY.items() if _matches(name, k)), None)
-        for line, target in imports_of(path):
-            if name == "esp_cli" and target == "esp_cli.api":
-                continue  # the package's door: `import esp_cli` offers the API, loaded on first use
+        for line, target in imports:
             theirs = layer_of(target)
             if theirs > mine:
                 found.append(f"{name}:{line} imports {target} (layer {theirs} above {mine})")
-            elif allowed is not None and not any(
-                target == p if p == "esp_cli" else _matches(target, p) for p in allowed
-            ):
-                found.append(f"{name}:{line} imports {target}, outside its room")
+    for room, allowed in ONLY.items():
+        for name in (n for n in graph if _matches(n, room)):
+            seen, todo = set(), [(line, target, target) for line, target in graph[name]]
+            while todo:  # everything the module reaches through the package
+                line, first, target = todo.pop()
+                if target in seen:
+                    continue
+                seen.add(target)
+                if not _in(target, allowed):
+                    via = "" if first == target else f" (through {first})"
+                    found.append(f"{name}:{line} reaches {target}{via}, outside its room")
+                    continue
+                todo += [(line, first, t) for _, t in graph.get(target, [])]
     return found
 
 
-def test_no_module_imports_a_higher_layer_or_outside_its_room():
+def test_no_module_imports_a_higher_layer_or_leaves_its_room():
     assert violations() == []
 
 
-def test_the_check_finds_an_arrow_up_and_a_room_left():
-    """The checker itself, on two probes written into the package for the test: the schema
-    importing the plant (a higher layer) and the report importing the suites (below it, but
-    outside the report's room); the probes' lawful imports are not flagged."""
-    probes = {
-        PACKAGE / "config" / "_layer_probe.py": "from ..vehicle import plant\nfrom . import units\n",
-        PACKAGE / "reporting" / "_layer_probe.py": "from ..suites import execute\nfrom .. import store\n",
-    }
-    for path, text in probes.items():
-        path.write_text(text, encoding="utf-8")
-    try:
-        found = [f for f in violations() if "_layer_probe" in f]
-    finally:
-        for path in probes:
-            path.unlink()
-    assert found == [
-        "esp_cli.config._layer_probe:1 imports esp_cli.vehicle.plant (layer 2 above 1)",
-        "esp_cli.reporting._layer_probe:1 imports esp_cli.suites.execute, outside its room",
+def test_the_check_finds_an_arrow_up_and_a_room_left(tmp_path):
+    """The checker itself, on probes added to a copy of the package: the schema importing the
+    plant (a higher layer), the report importing the suites (below it, but outside its room), and
+    the report reaching the plant through a module the store would import; lawful imports pass."""
+    copy = tmp_path / "esp_cli"
+    shutil.copytree(PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__", "bundled"))
+    (copy / "config" / "_layer_probe.py").write_text("from ..vehicle import plant\nfrom . import units\n")
+    (copy / "reporting" / "_layer_probe.py").write_text("from ..suites import execute\nfrom .. import store\n")
+    (copy / "store.py").write_text((copy / "store.py").read_text() + "\nfrom esp_cli import simulate\n")
+    found = violations(copy)
+    assert "esp_cli.config._layer_probe:1 imports esp_cli.vehicle.plant (layer 2 above 1)" in found
+    assert "esp_cli.reporting._layer_probe:1 reaches esp_cli.suites.execute, outside its room" in found
+    assert "esp_cli.reporting.compare:247 reaches esp_cli.simulate (through esp_cli.store), outside its room" in [
+        re.sub(r":\d+ ", ":247 ", f) for f in found
+    ]
+    assert not any("config._layer_probe:2" in f for f in found)  # the schema importing its own units
+    # the report importing the store is lawful; only what the store now drags in is flagged
+    assert [f for f in found if "reporting._layer_probe:2" in f] == [
+        "esp_cli.reporting._layer_probe:2 reaches esp_cli.simulate (through esp_cli.store), outside its room"
     ]

@@ -18,9 +18,9 @@ from typing import Literal
 
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
+from ..constants import VARIANTS, G
 from .base import Q, QList, Strict, Table, Text
 
-GRAVITY = 9.81  # m/s^2, used for static loads throughout the project
 # MF scaling factors that may be zero or negative: the curvatures and the shifts (0 switches them off)
 # The MF 6.1 scaling factors a .tir file's [SCALING_COEFFICIENTS] may set (the tyre model reads these).
 SCALING_NAMES = (
@@ -257,10 +257,10 @@ class EspParams(Strict):
 
     @model_validator(mode="after")
     def _consistent(self) -> EspParams:
-        known = {"direct", "duisburg", "improved", "redesigned"}
+        known = [v for v in VARIANTS if v != "none"]  # the variants with a controller
         unknown = [v for v in self.engine_cut_variants if v not in known]
         if unknown:
-            raise ValueError(f"engine_cut_variants: unknown variant(s) {unknown}; known: {sorted(known)}")
+            raise ValueError(f"engine_cut_variants: unknown variant(s) {unknown}; known: {known}")
         if self.sample_time > 0.05:
             raise ValueError("sample_time above 50 ms is not a control unit's")
         return self
@@ -302,7 +302,7 @@ class Vehicle(Strict):
     def static_axle_loads(self) -> tuple[float, float]:
         """(front, rear) static axle loads in N."""
         g = self.geometry
-        w = self.masses.mass * GRAVITY
+        w = self.masses.mass * G
         return w * g.cg_to_rear_axle / g.wheelbase, w * g.cg_to_front_axle / g.wheelbase
 
 

@@ -17,7 +17,13 @@ member               what it is
                      margins) or ``other`` (not spun, |β|, pressure)
 ``execute(ctx)``     all runs of one specification, through ``ctx.single(setup, details,
                      compute)`` (:class:`esp_cli.suites.execute.Context`), in order
-``extent(ctx)``      optional: (x range, y range) in m the road's patches must touch
+``extent(spec, v)``  optional: (x range, y range) in m the road's patches must touch, for the
+                     specification and its vehicle (and the type's own checks of them)
+``metric_columns``   the type's own runs-row metrics beyond the store's: name -> ``float64``,
+                     ``int64`` or ``bool`` (registered with the store)
+``labels``           their human names and units for tables: name -> (label, unit)
+``role``             ``main``, or ``helper`` for runs a series makes on the way (the SIS that
+                     finds A): the report groups helpers with the series, not as its subject
 ===================  ======================================================================
 """
 
@@ -28,7 +34,10 @@ import pkgutil
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from .. import store
 from ..config import maneuver as maneuver_schema
+from ..errors import InputError
+from ..kpi import LABELS
 
 
 @dataclass(frozen=True)
@@ -37,7 +46,10 @@ class ManeuverType:
     execute: Callable  # (Context) -> list[RunResult]
     kpi_columns: dict[str, tuple[str, ...]] = field(default_factory=dict)
     comparison: str = "other"
-    extent: Callable | None = None  # (Context) -> ((x0, x1), (y0, y1)) or None
+    extent: Callable | None = None  # (RunSpec, Vehicle) -> ((x0, x1), (y0, y1)) or None
+    metric_columns: dict[str, str] = field(default_factory=dict)
+    labels: dict[str, tuple[str, str]] = field(default_factory=dict)
+    role: str = "main"
 
 
 _TYPES: dict[str, ManeuverType] = {}
@@ -47,6 +59,10 @@ _LOADED = False
 def register(kind: ManeuverType) -> ManeuverType:
     """Add a maneuver type (a later registration of a name replaces the earlier one); its names
     become valid ``type`` values of maneuver files."""
+    if kind.role not in ("main", "helper"):
+        raise ValueError(f"maneuver type {kind.names}: role {kind.role!r} is not 'main' or 'helper'")
+    store.register_metric_columns(kind.metric_columns)
+    LABELS.update(kind.labels)
     for name in kind.names:
         _TYPES[name] = kind
         maneuver_schema.register_type_name(name)
@@ -70,7 +86,13 @@ def get(name: str) -> ManeuverType:
     try:
         return _TYPES[name]
     except KeyError:
-        raise KeyError(f"no maneuver type {name!r}; known: {', '.join(sorted(_TYPES))}") from None
+        # a type registered in the user's code but not in this process (a spawned or Dask worker)
+        raise InputError(
+            None,
+            "type",
+            f"no maneuver type {name!r} in this process; known: {', '.join(sorted(_TYPES))} "
+            "(a type registered in your own code must be importable by the workers too)",
+        ) from None
 
 
 def names() -> list[str]:

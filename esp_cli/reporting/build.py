@@ -365,7 +365,7 @@ def _kpi_table(g: Group) -> str:
 
 def _verdict(r: pd.Series):
     """The standard's verdict where there is one: the FMVSS 126 run, the course without cone hits."""
-    if r["maneuver_type"] == "sine_with_dwell" and pd.notna(r.get("swd_pass")):
+    if pd.notna(r.get("swd_pass")):
         return bool(r["swd_pass"])
     if pd.notna(r.get("course_passed")):
         return bool(r["course_passed"])
@@ -576,8 +576,8 @@ def _run_label(r, g: Group) -> str:
         extra.append(r.direction)
     if pd.notna(r.amplitude_deg):
         extra.append(f"{r.amplitude_deg:.1f} deg")
-    if r.maneuver_type == "sis":
-        extra.append("SIS")
+    if r.role == "helper":
+        extra.append(r.maneuver_type)
     return " — ".join(parts) + (f" [{', '.join(extra)}]" if extra else "") + f" ({r.status})"
 
 

@@ -129,6 +129,7 @@ def _leaves(config_json: str) -> dict[str, float]:
             _flatten(root, config[root], out)
     out["_name"] = config.get("maneuver_name") if isinstance(config.get("maneuver_name"), str) else None
     out["_comparison"] = config.get("comparison") if config.get("comparison") in COMPARISONS else None
+    out["_role"] = config.get("role") if config.get("role") in ("main", "helper") else None
     kpis = config.get("kpi_columns")
     out["_kpi"] = tuple(k for k in kpis if isinstance(k, str)) if isinstance(kpis, list) else None
     out["_position"] = (
@@ -147,7 +148,7 @@ COMPARISONS = ("lane_change", "sine_with_dwell", "other")
 def _comparison_of(row: pd.Series) -> str:
     """How to compare a run of a store written before runs named it (their maneuver type's
     ``comparison``): from the metrics it has."""
-    if row["maneuver_type"] == "sine_with_dwell":
+    if pd.notna(row.get("swd_pass")) or row["maneuver_type"] == "sine_with_dwell":
         return "sine_with_dwell"
     return "lane_change" if pd.notna(row.get("cone_hits")) else "other"
 
@@ -163,6 +164,12 @@ def prepare(runs: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
         for c, (_, r) in zip(leaves.pop("_comparison"), runs.iterrows(), strict=True)
     ]
     runs["kpi_columns"] = leaves.pop("_kpi")
+    # a helper run (the SIS a series starts with) belongs to its series' group, not its own subject;
+    # stores written before runs named their role: the SIS
+    runs["role"] = [
+        r if isinstance(r, str) else ("helper" if t == "sis" else "main")
+        for r, t in zip(leaves.pop("_role"), runs["maneuver_type"], strict=True)
+    ]
     runs["base"] = [n if isinstance(n, str) else base_name(m) for n, m in zip(names, runs["maneuver"], strict=True)]
     runs["position"] = leaves.pop("_position") if "_position" in leaves else math.nan
     runs["sample_key"] = runs["sample"].astype("Float64").fillna(-1).astype(float)
@@ -196,7 +203,7 @@ def order(runs: pd.DataFrame, leaves: pd.DataFrame, swept: Iterable[str] = ()) -
     keys["vehicle"] = runs["vehicle"].astype(str)
     keys["variant"] = runs["variant"].map(variant_rank)
     keys["variant_name"] = runs["variant"].astype(str)
-    keys["sis_last"] = (runs["maneuver_type"] == "sis").astype(int)
+    keys["helpers_last"] = (runs["role"] == "helper").astype(int)
     for k, column in enumerate(swept):
         keys[f"p{k}"] = leaves[column].fillna(-1e300) if column in leaves else 0.0
     keys["sample"] = runs["sample_key"]
@@ -261,7 +268,8 @@ def groups(runs: pd.DataFrame) -> list[Group]:
     out = []
     for (base, vehicle), block in runs.groupby(["base", "vehicle"], sort=False):
         kinds = block["maneuver_type"]
-        kind = kinds.iloc[0] if kinds.nunique() == 1 else kinds[kinds != "sis"].iloc[0]
+        mains = kinds[block["role"] != "helper"]
+        kind = mains.iloc[0] if len(mains) else kinds.iloc[0]
         lv = leaves.loc[block.index]
         main = block.index[block["maneuver_type"] == kind]
         swept = swept_parameters(lv.loc[main].dropna(axis=1, how="all"), block.loc[main, "sample_key"])

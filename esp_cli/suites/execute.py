@@ -95,6 +95,7 @@ class Context:
             "esp": self.esp_record,
             "kpi_columns": list(registry.kpi_columns(spec.maneuver.type)),
             "comparison": registry.get(spec.maneuver.type).comparison,
+            "role": registry.get(spec.maneuver.type).role,
         }
         if spec.sample is not None:
             config["monte_carlo"] = {"sample": spec.sample, "vehicle": dict(spec.vehicle_overrides)}
@@ -207,14 +208,15 @@ def car_data_of(vehicle, plant) -> CarData:
 
 
 def characteristic_speed(vehicle, plant) -> float:
-    """The one v_ch (m/s) of the reference: the esp section's, else the car's single-track one
-    (:func:`esp_cli.esp.params.characteristic_speed`); used by the controller and, for every
-    variant alike, by the comparison metrics. InputError when the car does not understeer and the
-    file gives none."""
+    """v_ch (m/s) of the reference the comparison metrics of a run without ESP are judged
+    against: the controller's rule (:func:`esp_cli.esp.params.characteristic_speed`: the esp
+    section's, else the car's single-track one), and for a car that does not understeer, where
+    the controller refuses to run without a given v_ch, 1e3 m/s: no understeer limit on the
+    reference (v_ch -> infinity), so that `none` still runs on such a car."""
     try:
         return esp_characteristic_speed(car_data_of(vehicle, plant), vehicle.esp)
-    except EspParamError as exc:
-        raise InputError(vehicle.name, exc.field, exc.reason) from None
+    except EspParamError:
+        return 1e3
 
 
 def build_controller(spec: RunSpec, vehicle, plant) -> tuple[EspLoop, dict]:

@@ -19,6 +19,7 @@ from ..config.loader import read_yaml, validate
 from ..config.maneuver import Maneuver
 from ..config.suite import Suite
 from ..errors import InputError
+from ..maneuvers import registry
 from ..vehicle.model import load_vehicle
 from . import sampling
 from .execute import validate_spec
@@ -34,6 +35,7 @@ def plan(target: Path, vehicle: str | None = None, variant: str | None = None) -
 
 
 def _plan(target: Path, vehicle: str | None = None, variant: str | None = None) -> list[RunSpec]:
+    registry.names()  # every registered type's name is a valid `type` before anything validates
     data = read_yaml(target)
     if not is_suite(data):
         maneuver = validate(Maneuver, data, target)

@@ -12,6 +12,7 @@ from ..config.loader import read_yaml, validate
 from ..config.maneuver import Maneuver
 from ..constants import VARIANTS
 from ..errors import InputError
+from ..maneuvers import registry
 
 
 @dataclass(frozen=True)
@@ -31,6 +32,7 @@ class RunSpec:
 
 
 def load_maneuver(path: Path) -> Maneuver:
+    registry.names()  # the registered types' names are valid `type`s (a new file in maneuvers/types too)
     return validate(Maneuver, read_yaml(path), path)
 
 

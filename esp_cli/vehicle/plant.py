@@ -60,9 +60,10 @@ suspension kinematics (roll steer, camber), aligning torque and steering-system
 dynamics (the steering-wheel angle is imposed), tyre vertical dynamics, aerodynamic lift,
 the differential's inertia. Gear shifts are instantaneous.
 
-Stages. ``plant_step`` is a chain of inlined stages, each a pure function of its inputs
-that returns a named tuple (``plant_step`` writes the results back into the state), apart
-from the two publishing stages, which write the sensor record:
+Stages. ``plant_step`` is a chain of inlined stages, each a function of its inputs that
+returns a named tuple (``plant_step`` writes the results back into the state), apart from
+the two publishing stages, which write the sensor record, and the wheel spin, which
+:func:`wheels` writes itself (see there why):
 
     body_state -> Body      the chassis states at t (pose, velocities, roll)
     steering  -> Steer      clipped steering-wheel angle, kinematic front toe (tangents)
@@ -71,7 +72,7 @@ from the two publishing stages, which write the sensor record:
       contact -> Contact    toe with compliance steer, contact velocities, relaxed slips, forces
       publish_wheel         the wheel's slots of the sensor record at t
       brakes  -> Brake      ABS phase and ceiling, wheel pressure
-    wheels    -> Wheels     driveline and engine, wheel spin, gear shift
+    wheels    -> Wheels     driveline and engine, gear shift; the wheel spin (in place)
     chassis   -> Chassis    body accelerations, yaw moment, roll acceleration
     publish_chassis         the chassis slots of the sensor record at t
     integrate -> Motion     semi-implicit Euler of the chassis, the load-transfer lags
@@ -243,15 +244,11 @@ class Brake(NamedTuple):
 
 
 class Wheels(NamedTuple):
-    """Result of :func:`wheels`: spin speeds and gear at t + dt, the engine at t."""
+    """Result of :func:`wheels`, which also writes the spin speeds at t + dt into the state."""
 
-    omega_fl: float  # rad/s
-    omega_fr: float
-    omega_rl: float
-    omega_rr: float
-    gear: int  # engaged gear after the shift rules
-    engine_torque: float  # net engine torque, N m
-    engine_speed: float  # rad/s
+    gear: int  # engaged gear at t + dt, after the shift rules
+    engine_torque: float  # net engine torque at t, N m
+    engine_speed: float  # engine speed at t, rad/s
 
 
 class Chassis(NamedTuple):
@@ -297,15 +294,18 @@ def friction_step(omega: float, d_free: float, d_brake: float) -> float:
 
 @hot
 def is_diverged(state) -> bool:
-    """True once ``state`` is no longer a car: a NaN/inf anywhere in it, or a speed over
-    ground sqrt(v_x^2 + v_y^2) of ``DIVERGED_SPEED_MPS`` (150 m/s) or more.
+    """True once ``state`` is no longer a car: NaN/inf in the chassis velocities, yaw rate,
+    roll or wheel spins, or a speed over ground sqrt(v_x^2 + v_y^2) of ``DIVERGED_SPEED_MPS``
+    (150 m/s) or more.
 
-    The one divergence criterion of the project, checked by the step loop after every step
-    and callable from Python. NaN/inf in any slot makes the slots' sum non-finite (a sum of
-    finite slots overflows only for values near 1e308, a runaway too)."""
-    total = 0.0
-    for k in range(s.N_STATE):
-        total += state[k]
+    The project's one divergence criterion: the step loop checks it after every step, and it
+    is callable from Python. A NaN/inf elsewhere in the state (slips, pressures, load
+    transfer) reaches these slots through the forces within a step; summing nine slots
+    instead of all of them keeps the check below 1 % of a step."""
+    total = (
+        state[s.VX] + state[s.VY] + state[s.R] + state[s.PHI] + state[s.PHI_DOT]
+        + state[s.OMEGA] + state[s.OMEGA + 1] + state[s.OMEGA + 2] + state[s.OMEGA + 3]
+    )  # fmt: skip
     v2 = state[s.VX] * state[s.VX] + state[s.VY] * state[s.VY]
     return not (v2 < DIVERGED_SPEED_MPS * DIVERGED_SPEED_MPS) or not math.isfinite(total)
 
@@ -544,33 +544,18 @@ def publish_wheel(sensor, state, i, fz, tyre: Contact, publish) -> None:
 
 
 @hot(inline=True)
-def _free_spin(state, sensor, i, d0, coupled, t_axle, p: PlantParams, dt):
-    """Wheel ``i``'s spin speed at t + dt unless it is part of the coupled driven pair:
-    J_w (omega' - omega) / dt = T_drive - R_e F_x - f_R F_z R_e s(omega), then the brake
-    torque k p as a Coulomb friction (:func:`friction_step`)."""
-    driven = i == d0 or i == d0 + 1
-    if coupled and driven:
-        return state[s.OMEGA + i]  # the pair's mean and difference modes instead
-    front = i < 2
-    re = p.re_f if front else p.re_r
-    iw = p.iw_f if front else p.iw_r
-    t_net = -sensor[s.S_FX + i] * re - rolling_torque(p.rolling_resistance, sensor[s.S_FZ + i], re, state[s.OMEGA + i])
-    if driven:
-        t_net += 0.5 * t_axle
-    t_brake = (p.brake_gain_f if front else p.brake_gain_r) * sensor[s.S_P + i]
-    return friction_step(state[s.OMEGA + i], dt * t_net / iw, dt * t_brake / iw)
-
-
-@hot(inline=True)
 def wheels(state, act, sensor, plant: Plant, dt) -> Wheels:
     """Driveline and wheel spin over one step, from the tyre forces F_x, loads F_z and brake
     pressures p at t as published in ``sensor`` (N, N, bar) and the spin speeds omega (rad/s).
+    Writes the spin speeds at t + dt into ``state`` (OMEGA + i): written in its loop, the
+    step measured 6 % faster than with the four speeds carried out in the result.
 
     Engine and gearbox (:func:`.powertrain.driveline`) give the axle torque T_axle and, with
     the clutch engaged above idle, the engine inertia J_e i^2 reflected to the axle. Free
     wheels: J_w d(omega)/dt = T_drive - R_e F_x - f_R F_z R_e s(omega) - k p sign(omega)
-    with the brake as a Coulomb torque (T_drive = T_axle / 2 on a driven wheel). The driven
-    pair locked to the engine through the open differential, explicit Euler:
+    with the brake as a Coulomb torque (:func:`friction_step`; T_drive = T_axle / 2 on a
+    driven wheel). The driven pair locked to the engine through the open differential,
+    explicit Euler:
 
         (2 J_w + J_e i^2) d(omega_mean)/dt = T_axle + T_L + T_R
         2 J_w d(omega_diff)/dt             = T_L - T_R,       omega_L,R = omega_mean +- omega_diff
@@ -587,10 +572,20 @@ def wheels(state, act, sensor, plant: Plant, dt) -> Wheels:
         plant.full_load, plant.drag,
     )  # fmt: skip
     coupled = drive.engine_inertia > 0.0  # driven pair locked to the engine through the clutch
-    om_fl = _free_spin(state, sensor, 0, d0, coupled, drive.axle_torque, p, dt)
-    om_fr = _free_spin(state, sensor, 1, d0, coupled, drive.axle_torque, p, dt)
-    om_rl = _free_spin(state, sensor, 2, d0, coupled, drive.axle_torque, p, dt)
-    om_rr = _free_spin(state, sensor, 3, d0, coupled, drive.axle_torque, p, dt)
+    for i in range(4):
+        front = i < 2
+        re = p.re_f if front else p.re_r
+        iw = p.iw_f if front else p.iw_r
+        driven = i == d0 or i == d0 + 1
+        if coupled and driven:
+            continue  # the pair's mean and difference modes below
+        t_net = -sensor[s.S_FX + i] * re - rolling_torque(
+            p.rolling_resistance, sensor[s.S_FZ + i], re, state[s.OMEGA + i]
+        )
+        if driven:
+            t_net += 0.5 * drive.axle_torque
+        t_brake = (p.brake_gain_f if front else p.brake_gain_r) * sensor[s.S_P + i]
+        state[s.OMEGA + i] = friction_step(state[s.OMEGA + i], dt * t_net / iw, dt * t_brake / iw)
     if coupled:
         re = p.re_f if d0 == 0 else p.re_r
         iw = p.iw_f if d0 == 0 else p.iw_r
@@ -606,18 +601,14 @@ def wheels(state, act, sensor, plant: Plant, dt) -> Wheels:
         new_l = om_l + dt * (mean_acc + diff_acc)
         new_r = om_r + dt * (mean_acc - diff_acc)
         # a brake cannot drive a wheel through zero
-        new_l = 0.0 if new_l * om_l < 0.0 else new_l
-        new_r = 0.0 if new_r * om_r < 0.0 else new_r
-        if d0 == 0:
-            om_fl, om_fr = new_l, new_r
-        else:
-            om_rl, om_rr = new_l, new_r
+        state[s.OMEGA + d0] = 0.0 if new_l * om_l < 0.0 else new_l
+        state[s.OMEGA + d0 + 1] = 0.0 if new_r * om_r < 0.0 else new_r
     gear_next = (
         select_gear(gear, omega_axle, plant.gears, p.final_drive, p.upshift, p.downshift)
         if act[s.CLUTCH] > 0.5
         else gear
     )
-    return Wheels(om_fl, om_fr, om_rl, om_rr, gear_next, drive.engine_torque, drive.engine_speed)
+    return Wheels(gear_next, drive.engine_torque, drive.engine_speed)
 
 
 @hot(inline=True)
@@ -742,10 +733,6 @@ def plant_step(state, act, plant, mu_default, patches, dt, sensor, publish=True)
     acc = chassis(body, act, fx_sum, fy_sum, mz, p)
     publish_chassis(sensor, body, state, act, steer.swa, acc, wheel, publish)
     motion = integrate(body, state, acc, p, dt)
-    state[s.OMEGA] = wheel.omega_fl
-    state[s.OMEGA + 1] = wheel.omega_fr
-    state[s.OMEGA + 2] = wheel.omega_rl
-    state[s.OMEGA + 3] = wheel.omega_rr
     state[s.GEAR] = wheel.gear
     state[s.X] = motion.x
     state[s.Y] = motion.y

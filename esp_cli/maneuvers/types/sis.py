@@ -105,4 +105,4 @@ def execute(ctx):
     return [result for result, _ in sis_runs(ctx, keys)]
 
 
-register(ManeuverType(("sis",), execute, KPI_COLUMNS))
+register(ManeuverType(("sis",), execute, KPI_COLUMNS, role="helper"))
