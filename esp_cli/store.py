@@ -190,6 +190,7 @@ def register_metric_columns(columns: Mapping[str, str]) -> None:
         RUN_COLUMNS.setdefault(name, _TYPES[kind])
     RUN_SCHEMA = pa.schema(list(RUN_COLUMNS.items()))
 
+
 # A runs row without these cannot be found again by a report.
 RUN_REQUIRED: tuple[str, ...] = ("run_id", "maneuver", "vehicle", "variant", "status")
 
