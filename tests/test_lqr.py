@@ -348,3 +348,17 @@ def test_plain_python_matches_compiled():
     v = 25.0
     args = (v, MASS, YAW_INERTIA, LF, LR, C1, C2, BETA_LIM, 0.8 * G / v, M_LIM)
     assert np.allclose(getattr(esp_gain, "py_func", esp_gain)(*args), esp_gain(*args), rtol=1e-13, atol=0.0)
+
+
+def test_compiled_input_check_refuses_nan_and_inf():
+    """Under the project's fast-math flags numba folded math.isfinite to true, so a NaN model
+    reached the Riccati solution; the check is compiled here as the controller runs it."""
+    from esp_cli.esp.lqr import _valid
+
+    good = (0.0, 1.0, -1.0, -2.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+    assert _valid(*good)
+    for k in range(9):
+        for bad in (math.nan, math.inf, -math.inf):
+            args = list(good)
+            args[k] = bad
+            assert not _valid(*args), (k, bad)

@@ -9,9 +9,8 @@ import pytest
 
 from conftest import assert_friction_ellipse, run
 from esp_cli.characteristics import max_lateral_acceleration, run_steady, single_track, understeer_gradient
+from esp_cli.constants import G
 from esp_cli.vehicle import signals as s
-
-G = 9.81
 
 
 def steady_state(plant, swa, speed, mu=1.0, duration=8.0):

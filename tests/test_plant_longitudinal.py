@@ -9,11 +9,11 @@ import pytest
 
 from conftest import assert_friction_ellipse, run
 from esp_cli.characteristics import abs_stop
+from esp_cli.constants import G
 from esp_cli.road import split_mu_patches
 from esp_cli.vehicle import signals as s
 from esp_cli.vehicle.model import with_abs
 
-G = 9.81
 V0 = 100 / 3.6
 
 

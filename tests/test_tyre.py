@@ -28,11 +28,11 @@ def tir():
 
 
 def fy(t, fz, kappa, alpha, lam=1.0, side=1.0):
-    return mf_forces(t, fz, kappa, alpha, lam, side)[1]
+    return mf_forces(t, fz, kappa, alpha, lam, side).fy
 
 
 def fx(t, fz, kappa, alpha, lam=1.0, side=1.0):
-    return mf_forces(t, fz, kappa, alpha, lam, side)[0]
+    return mf_forces(t, fz, kappa, alpha, lam, side).fx
 
 
 def test_reads_property_file(tir):
@@ -84,7 +84,7 @@ def test_combined_slip_recovers_pure_slip_stiffness(tyre, tir, fz):
 def test_load_sensitivity_is_degressive(tyre):
     """Cornering stiffness and peak friction per unit load fall as the load rises."""
     k = [cornering_stiffness(tyre, fz) / fz for fz in LOADS]
-    mu = [mf_forces(tyre, fz, 0.0, 0.1, 1.0, 1.0)[3] / fz for fz in LOADS]
+    mu = [mf_forces(tyre, fz, 0.0, 0.1, 1.0, 1.0).dy / fz for fz in LOADS]
     assert k[0] > k[1] > k[2]
     assert mu[0] > mu[1] > mu[2]
 
@@ -96,7 +96,7 @@ def test_peak_lateral_force_is_dy(tyre, tir, fz):
     dy = (tir["PDY1"] + tir["PDY2"] * dfz) * fz
     svy = abs(fz * (tir["PVY1"] + tir["PVY2"] * dfz))
     res = minimize_scalar(lambda a: fy(tyre, fz, 0.0, a), bounds=(0.0, 0.5), method="bounded")
-    assert mf_forces(tyre, fz, 0.0, 0.1, 1.0, 1.0)[3] == pytest.approx(dy, rel=1e-12)
+    assert mf_forces(tyre, fz, 0.0, 0.1, 1.0, 1.0).dy == pytest.approx(dy, rel=1e-12)
     assert dy - svy - 1e-6 <= -res.fun <= dy + svy + 1e-6
 
 
@@ -125,8 +125,8 @@ def test_right_tyre_is_mirror_of_left(tyre):
         for alpha in (-0.2, -0.01, 0.0, 0.03, 0.3):
             left = mf_forces(tyre, 4200.0, kappa, -alpha, 1.0, 1.0)
             right = mf_forces(tyre, 4200.0, kappa, alpha, 1.0, -1.0)
-            assert right[0] == left[0]
-            assert right[1] == -left[1]
+            assert right.fx == left.fx
+            assert right.fy == -left.fy
 
 
 def test_combined_forces_inside_friction_ellipse(tyre):
@@ -149,8 +149,9 @@ def test_combined_slip_reduces_side_force(tyre):
 
 
 def test_no_load_no_force(tyre):
-    assert mf_forces(tyre, 0.0, -0.1, 0.1, 1.0, 1.0)[:4] == (0.0, 0.0, 0.0, 0.0)
-    assert mf_forces(tyre, -5.0, -0.1, 0.1, 1.0, 1.0)[:4] == (0.0, 0.0, 0.0, 0.0)
+    for fz in (0.0, -5.0):
+        f = mf_forces(tyre, fz, -0.1, 0.1, 1.0, 1.0)
+        assert (f.fx, f.fy, f.dx, f.dy) == (0.0, 0.0, 0.0, 0.0)
 
 
 def test_unknown_scaling_factor_is_rejected():

@@ -57,7 +57,6 @@ C_BETA_DES      desired side slip of the last sample                            
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
@@ -66,7 +65,7 @@ from .. import contract as rec
 from ..constants import VARIANTS
 from ..contract import N_CTRL_OUT, O_ACTIVE, O_BETA_DES, O_M, O_R_DES
 from ..contract import NO_TORQUE_LIMIT_NM as LIMIT_OFF  # N m: "no engine-torque limit" (name kept for its importers)
-from ..fastmath import sign
+from ..fastmath import finite, sign
 from ..jit import hot
 from .allocation import allocate, force_to_pressure
 from .lqr import esp_gain
@@ -308,7 +307,7 @@ def torque_stage(sensor, c, ref: Reference) -> Torque:
     m_lqr = 0.0
     if v > 0.5:
         k1, k2 = esp_gain(v, c.mass, c.yaw_inertia, c.lf, c.lr, c.c_front, c.c_rear, ref.beta_max, ref.r_max, c.m_lim)
-        if math.isfinite(k1) and math.isfinite(k2):
+        if finite(k1) and finite(k2):  # not math.isfinite: folded to true under fastmath
             m_lqr = -(k1 * e_beta + k2 * e_r)
     m_sat = c.m_sat
     if m_sat <= 0.0:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 
+from ..fastmath import finite
 from ..jit import hot
 
 # |a12| below this times the size of A counts as zero when deciding stabilisability: an
@@ -135,7 +136,7 @@ def _valid(
 ) -> bool:
     """Finite inputs, Q >= 0, R > 0."""
     total = a11 + a12 + a21 + a22 + b1 + b2 + q1 + q2 + r
-    return math.isfinite(total) and q1 >= 0.0 and q2 >= 0.0 and r > 0.0
+    return finite(total) and q1 >= 0.0 and q2 >= 0.0 and r > 0.0  # finite(): isfinite folds (fastmath)
 
 
 @hot

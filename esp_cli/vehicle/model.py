@@ -120,9 +120,8 @@ def _low_speed_damping(given: float | None, tyre, fz: float, sigma_k: float, mas
     on the tyre's longitudinal contact stiffness k = K_x / sigma_k (N s/m)."""
     if given is not None:
         return given
-    _, _, _, _, kappa_lin, _ = mf_forces(tyre, fz, 0.0, 0.0, 1.0, 1.0)
-    dx = mf_forces(tyre, fz, 0.0, 0.0, 1.0, 1.0)[2]
-    stiffness = dx / kappa_lin / sigma_k  # K_x / sigma_k
+    forces = mf_forces(tyre, fz, 0.0, 0.0, 1.0, 1.0)
+    stiffness = forces.dx / forces.kappa_lin / sigma_k  # K_x / sigma_k
     return 2.0 * 0.7 * (stiffness * mass / 4.0) ** 0.5
 
 
@@ -134,7 +133,7 @@ def with_abs(plant: Plant, enabled: bool) -> Plant:
 @lru_cache(maxsize=256)
 def _equilibrium_slip(tyre, fz: float, force: float) -> float:
     """The longitudinal slip at which the tyre's pure force equals ``force`` (N)."""
-    return brentq(lambda k: mf_forces(tyre, fz, k, 0.0, 1.0, 1.0)[0] - force, -0.05, 0.05, xtol=1e-14)
+    return brentq(lambda k: mf_forces(tyre, fz, k, 0.0, 1.0, 1.0).fx - force, -0.05, 0.05, xtol=1e-14)
 
 
 def initial_state(plant: Plant, speed: float = 0.0, x: float = 0.0, y: float = 0.0, psi: float = 0.0) -> np.ndarray:

@@ -62,20 +62,20 @@ the differential's inertia. Gear shifts are instantaneous.
 
 Stages. ``plant_step`` is a chain of inlined stages, each a function of its inputs that
 returns a named tuple (``plant_step`` writes the results back into the state), apart from
-the two publishing stages, which write the sensor record, and the wheel spin, which
-:func:`wheels` writes itself (see there why):
+the two publishing stages, which write the sensor record:
 
-    body_state -> Body      the chassis states at t (pose, velocities, roll)
-    steering  -> Steer      clipped steering-wheel angle, kinematic front toe (tangents)
-    loads     -> Loads      per-wheel F_z: static share, longitudinal and lateral transfer
+    body_state  -> Body      the chassis states at t (pose, velocities, roll)
+    steering    -> Steer     clipped steering-wheel angle, kinematic front toe (tangents)
+    loads       -> Loads     per-wheel F_z: static share, longitudinal and lateral transfer
     for each wheel (FL, FR, RL, RR):
-      contact -> Contact    toe with compliance steer, contact velocities, relaxed slips, forces
-      publish_wheel         the wheel's slots of the sensor record at t
-      brakes  -> Brake      ABS phase and ceiling, wheel pressure
-    wheels    -> Wheels     driveline and engine, gear shift; the wheel spin (in place)
-    chassis   -> Chassis    body accelerations, yaw moment, roll acceleration
-    publish_chassis         the chassis slots of the sensor record at t
-    integrate -> Motion     semi-implicit Euler of the chassis, the load-transfer lags
+      contact   -> Contact   toe with compliance steer, contact velocities, relaxed slips, forces
+      publish_wheel          the wheel's slots of the sensor record at t
+      brakes    -> Brake     ABS phase and ceiling, wheel pressure
+    powertrain  -> Power     engine, gearbox, clutch: axle torque, coupled inertia, gear shift
+    wheels      -> Wheels    spin of the free wheels and of the driven pair coupled to the engine
+    chassis     -> Chassis   body accelerations, yaw moment, roll acceleration
+    publish_chassis          the chassis slots of the sensor record at t
+    integrate   -> Motion    semi-implicit Euler of the chassis, the load-transfer lags
 
 ``tests/test_plant_stages.py`` checks each stage over one step against closed forms where
 they exist and against recorded values elsewhere.
@@ -216,7 +216,7 @@ class Loads(NamedTuple):
 class Contact(NamedTuple):
     """Result of :func:`contact`, one wheel."""
 
-    delta: float  # toe angle incl. compliance steer, rad (0.0 unless published)
+    delta: float  # toe angle incl. compliance steer, rad (front: 0.0 unless published)
     mu: float  # road friction under the contact point
     speed: float  # |V_cx|, contact-point speed along the wheel, m/s
     vsx: float  # longitudinal slip velocity V_cx - omega R_e, m/s
@@ -243,12 +243,23 @@ class Brake(NamedTuple):
     peak_mu: float  # ... and the friction scaling
 
 
-class Wheels(NamedTuple):
-    """Result of :func:`wheels`, which also writes the spin speeds at t + dt into the state."""
+class Power(NamedTuple):
+    """Result of :func:`powertrain`."""
 
-    gear: int  # engaged gear at t + dt, after the shift rules
+    axle_torque: float  # to the driven axle (both wheels together), N m
+    engine_inertia: float  # J_e i^2 reflected to the axle while the clutch locks the engine to it, else 0, kg m^2
     engine_torque: float  # net engine torque at t, N m
-    engine_speed: float  # engine speed at t, rad/s
+    engine_speed: float  # rad/s
+    gear: int  # engaged gear at t + dt, after the shift rules
+
+
+class Wheels(NamedTuple):
+    """Result of :func:`wheels`: the spin speeds at t + dt, rad/s."""
+
+    omega_fl: float
+    omega_fr: float
+    omega_rl: float
+    omega_rr: float
 
 
 class Chassis(NamedTuple):
@@ -301,13 +312,15 @@ def is_diverged(state) -> bool:
     The project's one divergence criterion: the step loop checks it after every step, and it
     is callable from Python. A NaN/inf elsewhere in the state (slips, pressures, load
     transfer) reaches these slots through the forces within a step; summing nine slots
-    instead of all of them keeps the check below 1 % of a step."""
+    instead of the whole state keeps the check cheap (the whole state cost 3-5 % of a step).
+    The sum is tested by |sum| < inf, not ``math.isfinite``: numba's isfinite is x - x == 0,
+    which the fast-math re-association folds to true (NaN/inf in r, phi, omega went unseen)."""
     total = (
         state[s.VX] + state[s.VY] + state[s.R] + state[s.PHI] + state[s.PHI_DOT]
         + state[s.OMEGA] + state[s.OMEGA + 1] + state[s.OMEGA + 2] + state[s.OMEGA + 3]
     )  # fmt: skip
     v2 = state[s.VX] * state[s.VX] + state[s.VY] * state[s.VY]
-    return not (v2 < DIVERGED_SPEED_MPS * DIVERGED_SPEED_MPS) or not math.isfinite(total)
+    return not (v2 < DIVERGED_SPEED_MPS * DIVERGED_SPEED_MPS) or not (abs(total) < math.inf)
 
 
 @hot(inline=True)
@@ -482,12 +495,12 @@ def contact(body: Body, state, i, steer: Steer, fz, plant: Plant, mu_default, pa
 
 @hot(inline=True)
 def brakes(state, act, i, fz, tyre: Contact, plant: Plant, dt) -> Brake:
-    """Wheel ``i``'s braking slip, ABS and hydraulics over one step (the pressure acts on the
-    wheel from the next step).
+    """Wheel ``i``'s ABS and brake hydraulics over one step (the pressure acts on the wheel
+    from the next step).
 
-    Braking slip s from :func:`contact` (> 0 braking), its rate (s - s(t - dt)) / dt
-    in 1/s. Command p* = min(max(p_driver k_axle, p_ESP,i, 0), p_max) in bar, k_axle 1 front
-    and the rear pressure ratio rear. The ABS (:func:`.brakes.abs_update`) regulates s around
+    Braking slip s from :func:`contact` (> 0 braking), its rate (s - s(t - dt)) / dt in 1/s.
+    Command p* = min(max(p_driver k_axle, p_ESP,i, 0), p_max) in bar, k_axle 1 front and
+    the rear pressure ratio rear. The ABS (:func:`.brakes.abs_update`) regulates s around
     the tyre's peak slip s_pk(F_z, mu) and caps p* by its ceiling; s_pk is found again only
     once the load moved by 1 % or the friction changed, and only once the wheel slips more
     than ``LOW_SLIP`` under a command (below it the ABS builds or holds either way). The wheel
@@ -544,71 +557,106 @@ def publish_wheel(sensor, state, i, fz, tyre: Contact, publish) -> None:
 
 
 @hot(inline=True)
-def wheels(state, act, sensor, plant: Plant, dt) -> Wheels:
-    """Driveline and wheel spin over one step, from the tyre forces F_x, loads F_z and brake
-    pressures p at t as published in ``sensor`` (N, N, bar) and the spin speeds omega (rad/s).
-    Writes the spin speeds at t + dt into ``state`` (OMEGA + i): written in its loop, the
-    step measured 6 % faster than with the four speeds carried out in the result.
+def powertrain(gear, omega_l, omega_r, throttle, clutch, torque_limit, plant: Plant) -> Power:
+    """Engine, gearbox and clutch over one step (:mod:`.powertrain`), from the engaged gear,
+    the driven wheels' spin speeds omega_L, omega_R (rad/s) and the pedal, clutch and
+    engine-torque-limit inputs.
 
-    Engine and gearbox (:func:`.powertrain.driveline`) give the axle torque T_axle and, with
-    the clutch engaged above idle, the engine inertia J_e i^2 reflected to the axle. Free
-    wheels: J_w d(omega)/dt = T_drive - R_e F_x - f_R F_z R_e s(omega) - k p sign(omega)
-    with the brake as a Coulomb torque (:func:`friction_step`; T_drive = T_axle / 2 on a
-    driven wheel). The driven pair locked to the engine through the open differential,
-    explicit Euler:
+    Axle speed omega_axle = (omega_L + omega_R) / 2, engine speed i omega_axle with
+    i = i_gear i_final; net engine torque T_e = theta T_full - (1 - theta) T_drag (capped
+    by an active limit), axle torque i eta T_e (eta on drive torque only), the engine's
+    inertia J_e i^2 coupled to the axle while the clutch is engaged above idle. Gears shift
+    by the engine speed at t, with the clutch engaged. Scalars only: an array handed to an
+    inlined function is reference counted, and numba cannot prune the counts across the
+    engine maps' loops."""
+    p = plant.p
+    omega_axle = 0.5 * (omega_l + omega_r)
+    drive = driveline(
+        throttle, clutch, torque_limit, omega_axle, gear, plant.gears,
+        p.final_drive, p.efficiency, p.idle_speed, p.max_engine_speed, p.engine_inertia,
+        plant.full_load, plant.drag,
+    )  # fmt: skip
+    gear_next = (
+        select_gear(gear, omega_axle, plant.gears, p.final_drive, p.upshift, p.downshift) if clutch > 0.5 else gear
+    )
+    return Power(drive.axle_torque, drive.engine_inertia, drive.engine_torque, drive.engine_speed, gear_next)
+
+
+@hot(inline=True)
+def _free_spin(fx, fz, omega, p_brake, front, driven, t_axle, p: PlantParams, dt) -> float:
+    """One wheel's spin speed at t + dt outside the coupled driven pair (:func:`wheels`)."""
+    re = p.re_f if front else p.re_r
+    iw = p.iw_f if front else p.iw_r
+    t_net = -fx * re - rolling_torque(p.rolling_resistance, fz, re, omega)
+    if driven:
+        t_net += 0.5 * t_axle
+    t_brake = (p.brake_gain_f if front else p.brake_gain_r) * p_brake
+    return friction_step(omega, dt * t_net / iw, dt * t_brake / iw)
+
+
+@hot(inline=True)
+def wheels(state, sensor, power: Power, p: PlantParams, dt) -> Wheels:
+    """Wheel spin over one step, from the tyre forces F_x, loads F_z and brake pressures p at
+    t as published in ``sensor`` (N, N, bar), the spin speeds omega in ``state`` (rad/s) and
+    the driveline's axle torque T_axle and coupled inertia J_e i^2 (N m, kg m^2).
+
+    Free wheels: J_w d(omega)/dt = T_drive - R_e F_x - f_R F_z R_e s(omega) - k p sign(omega),
+    the brake a Coulomb torque that can hold a wheel at rest (:func:`friction_step`; T_drive
+    = T_axle / 2 on a driven wheel, 0 else). The driven pair locked to the engine through
+    the open differential (J_e i^2 > 0), explicit Euler:
 
         (2 J_w + J_e i^2) d(omega_mean)/dt = T_axle + T_L + T_R
         2 J_w d(omega_diff)/dt             = T_L - T_R,       omega_L,R = omega_mean +- omega_diff
 
     T_L,R the wheels' tyre, rolling and brake torques (N m); a brake cannot drive a wheel
-    through zero. Gears shift by the axle speed at t with the clutch engaged."""
-    p = plant.p
-    gear = int(state[s.GEAR])
+    through zero."""
     d0 = 0 if p.driven_front > 0.5 else 2
-    omega_axle = 0.5 * (state[s.OMEGA + d0] + state[s.OMEGA + d0 + 1])
-    drive = driveline(
-        act[s.THROTTLE], act[s.CLUTCH], act[s.TORQUE_LIMIT], omega_axle, gear, plant.gears,
-        p.final_drive, p.efficiency, p.idle_speed, p.max_engine_speed, p.engine_inertia,
-        plant.full_load, plant.drag,
-    )  # fmt: skip
-    coupled = drive.engine_inertia > 0.0  # driven pair locked to the engine through the clutch
-    for i in range(4):
-        front = i < 2
-        re = p.re_f if front else p.re_r
-        iw = p.iw_f if front else p.iw_r
-        driven = i == d0 or i == d0 + 1
-        if coupled and driven:
-            continue  # the pair's mean and difference modes below
-        t_net = -sensor[s.S_FX + i] * re - rolling_torque(
-            p.rolling_resistance, sensor[s.S_FZ + i], re, state[s.OMEGA + i]
-        )
-        if driven:
-            t_net += 0.5 * drive.axle_torque
-        t_brake = (p.brake_gain_f if front else p.brake_gain_r) * sensor[s.S_P + i]
-        state[s.OMEGA + i] = friction_step(state[s.OMEGA + i], dt * t_net / iw, dt * t_brake / iw)
+    coupled = power.engine_inertia > 0.0  # driven pair locked to the engine through the clutch
+    front_driven = d0 == 0
+    t_axle = power.axle_torque
+    om_fl = om_fr = om_rl = om_rr = 0.0
+    # each wheel's inputs read in the order F_x, F_z, omega, p (the order of the reads decides
+    # how fast-math re-associates the sums: kept as the step always had it)
+    if not (coupled and front_driven):
+        om_fl = _free_spin(sensor[s.S_FX], sensor[s.S_FZ], state[s.OMEGA], sensor[s.S_P],
+                           True, front_driven, t_axle, p, dt)  # fmt: skip
+        om_fr = _free_spin(sensor[s.S_FX + 1], sensor[s.S_FZ + 1], state[s.OMEGA + 1], sensor[s.S_P + 1],
+                           True, front_driven, t_axle, p, dt)  # fmt: skip
+    if not (coupled and not front_driven):
+        om_rl = _free_spin(sensor[s.S_FX + 2], sensor[s.S_FZ + 2], state[s.OMEGA + 2], sensor[s.S_P + 2],
+                           False, not front_driven, t_axle, p, dt)  # fmt: skip
+        om_rr = _free_spin(sensor[s.S_FX + 3], sensor[s.S_FZ + 3], state[s.OMEGA + 3], sensor[s.S_P + 3],
+                           False, not front_driven, t_axle, p, dt)  # fmt: skip
+    # the pair's inputs read unconditionally: the arrays' last use outside a branch lets numba
+    # prune their reference counts (two atomic operations each otherwise, 6 % of a step)
+    om_l = state[s.OMEGA + d0]
+    om_r = state[s.OMEGA + d0 + 1]
+    fx_l = sensor[s.S_FX + d0]
+    fz_l = sensor[s.S_FZ + d0]
+    fx_r = sensor[s.S_FX + d0 + 1]
+    fz_r = sensor[s.S_FZ + d0 + 1]
+    p_l = sensor[s.S_P + d0]
+    p_r = sensor[s.S_P + d0 + 1]
     if coupled:
-        re = p.re_f if d0 == 0 else p.re_r
-        iw = p.iw_f if d0 == 0 else p.iw_r
-        gain = p.brake_gain_f if d0 == 0 else p.brake_gain_r
-        om_l = state[s.OMEGA + d0]
-        om_r = state[s.OMEGA + d0 + 1]
-        t_l = -sensor[s.S_FX + d0] * re - rolling_torque(p.rolling_resistance, sensor[s.S_FZ + d0], re, om_l)
-        t_r = -sensor[s.S_FX + d0 + 1] * re - rolling_torque(p.rolling_resistance, sensor[s.S_FZ + d0 + 1], re, om_r)
-        t_l -= gain * sensor[s.S_P + d0] * sign(om_l)
-        t_r -= gain * sensor[s.S_P + d0 + 1] * sign(om_r)
-        mean_acc = (drive.axle_torque + t_l + t_r) / (2.0 * iw + drive.engine_inertia)
+        re = p.re_f if front_driven else p.re_r
+        iw = p.iw_f if front_driven else p.iw_r
+        gain = p.brake_gain_f if front_driven else p.brake_gain_r
+        t_l = -fx_l * re - rolling_torque(p.rolling_resistance, fz_l, re, om_l)
+        t_r = -fx_r * re - rolling_torque(p.rolling_resistance, fz_r, re, om_r)
+        t_l -= gain * p_l * sign(om_l)
+        t_r -= gain * p_r * sign(om_r)
+        mean_acc = (t_axle + t_l + t_r) / (2.0 * iw + power.engine_inertia)
         diff_acc = (t_l - t_r) / (2.0 * iw)
         new_l = om_l + dt * (mean_acc + diff_acc)
         new_r = om_r + dt * (mean_acc - diff_acc)
         # a brake cannot drive a wheel through zero
-        state[s.OMEGA + d0] = 0.0 if new_l * om_l < 0.0 else new_l
-        state[s.OMEGA + d0 + 1] = 0.0 if new_r * om_r < 0.0 else new_r
-    gear_next = (
-        select_gear(gear, omega_axle, plant.gears, p.final_drive, p.upshift, p.downshift)
-        if act[s.CLUTCH] > 0.5
-        else gear
-    )
-    return Wheels(gear_next, drive.engine_torque, drive.engine_speed)
+        new_l = 0.0 if new_l * om_l < 0.0 else new_l
+        new_r = 0.0 if new_r * om_r < 0.0 else new_r
+        if front_driven:
+            om_fl, om_fr = new_l, new_r
+        else:
+            om_rl, om_rr = new_l, new_r
+    return Wheels(om_fl, om_fr, om_rl, om_rr)
 
 
 @hot(inline=True)
@@ -636,7 +684,7 @@ def chassis(body: Body, act, fx_sum, fy_sum, mz_tyres, p: PlantParams) -> Chassi
 
 
 @hot(inline=True)
-def publish_chassis(sensor, body: Body, state, act, swa, acc: Chassis, wheel: Wheels, publish) -> None:
+def publish_chassis(sensor, body: Body, state, act, swa, acc: Chassis, power: Power, publish) -> None:
     """Write the chassis slots of the sensor record at t: time, pose, velocities, speed and
     side slip beta = atan2(v_y, v_x) (if ``publish``), accelerations, yaw rate, the clipped
     steering-wheel angle, roll, the engine (torque, speed, gear) and the ESP's inputs."""
@@ -656,8 +704,8 @@ def publish_chassis(sensor, body: Body, state, act, swa, acc: Chassis, wheel: Wh
     sensor[s.S_R] = body.r
     sensor[s.S_SWA] = swa
     sensor[s.S_PHI] = body.phi
-    sensor[s.S_ENGINE_TORQUE] = wheel.engine_torque
-    sensor[s.S_ENGINE_SPEED] = wheel.engine_speed
+    sensor[s.S_ENGINE_TORQUE] = power.engine_torque
+    sensor[s.S_ENGINE_SPEED] = power.engine_speed
     sensor[s.S_GEAR] = state[s.GEAR]
     sensor[s.S_TORQUE_LIMIT] = act[s.TORQUE_LIMIT]
     sensor[s.S_M_EXT] = act[s.M_EXT]
@@ -729,11 +777,20 @@ def plant_step(state, act, plant, mu_default, patches, dt, sensor, publish=True)
         state[s.PEAK_SLIP + i] = brake.peak_slip
         state[s.PEAK_FZ + i] = brake.peak_fz
         state[s.PEAK_MU + i] = brake.peak_mu
-    wheel = wheels(state, act, sensor, plant, dt)
+    d0 = 0 if p.driven_front > 0.5 else 2  # the driven pair: FL, FR or RL, RR
+    power = powertrain(
+        int(state[s.GEAR]), state[s.OMEGA + d0], state[s.OMEGA + d0 + 1], act[s.THROTTLE], act[s.CLUTCH],
+        act[s.TORQUE_LIMIT], plant,
+    )  # fmt: skip
+    spin = wheels(state, sensor, power, p, dt)
     acc = chassis(body, act, fx_sum, fy_sum, mz, p)
-    publish_chassis(sensor, body, state, act, steer.swa, acc, wheel, publish)
+    publish_chassis(sensor, body, state, act, steer.swa, acc, power, publish)
     motion = integrate(body, state, acc, p, dt)
-    state[s.GEAR] = wheel.gear
+    state[s.OMEGA] = spin.omega_fl
+    state[s.OMEGA + 1] = spin.omega_fr
+    state[s.OMEGA + 2] = spin.omega_rl
+    state[s.OMEGA + 3] = spin.omega_rr
+    state[s.GEAR] = power.gear
     state[s.X] = motion.x
     state[s.Y] = motion.y
     state[s.PSI] = motion.psi

@@ -51,8 +51,7 @@ from .tir import read_tir
 from .trig import atan, cos_c_atan, sin, sin_n_atan  # atan, sin: within 2 ulp of libm, 2-4x faster
 
 _EPS = 1e-9  # avoids division by zero in B = K / (C D) at zero load
-
-# Scaling factors of MF 6.1 that this implementation uses; all default to 1.
+# SCALING_NAMES: the MF 6.1 scaling factors this implementation uses (all default to 1), with the schema.
 
 
 class MFTyre(NamedTuple):
