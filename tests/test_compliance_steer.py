@@ -282,23 +282,33 @@ def test_the_aligning_steer_does_not_chatter_at_speed(bmw):
 
 
 def test_a_side_force_compliance_that_would_chatter_is_refused_and_one_below_the_bound_settles(bmw, tmp_path):
-    """e c_d v >= 1 at 70 m/s (the schema's fastest maneuver): the toe would alternate from step to
-    step (2 deg/kN on the BMW's 2000 N s/m carcass damping chatters from 52 km/h); esp check refuses
-    it naming the field. At 0.9 of the bound the car runs straight at 70 m/s with a settled toe."""
+    """Loop gain e c_y v >= 1 at 70 m/s (the schema's fastest maneuver), c_y the lateral carcass
+    damping faded to 0.1 K / v at speed (plant.py): the toe would alternate from step to step.
+    On the BMW's tyre (K = 53.7 kN/rad) the schema's largest compliance, 1e-4 rad/N, gives 0.54;
+    with the tyre's cornering stiffness four times (LKY = 4) it gives 2.1, and esp check refuses it
+    naming the field. Simulated straight (the plant built directly, past the schema's range): at 0.9
+    of the bound the toe settles at 70 m/s; at 3 times it alternates at 40 m/s (measured: settled
+    at gain 1.07; at 2.7 the toe swings by several rad from step to step at 20 and 40 m/s)."""
     from typer.testing import CliRunner
 
     from esp_cli.vehicle.model import MAX_SPEED_MPS
+    from esp_cli.vehicle.tyre import cornering_stiffness
 
     _, plant = bmw
-    result = CliRunner().invoke(app, ["check", str(_write(tmp_path, compliance_front="2 deg/kN"))])
-    assert result.exit_code == 2 and "steering.compliance_front" in result.output
-    assert "alternate from step to step above 52 km/h" in result.output, result.output
-    e = 0.9 / (plant.p.damping_f * MAX_SPEED_MPS)
-    near = _with(plant, compliance_f=e)
+    path = _write(tmp_path, compliance_front="1e-4 rad/N")
+    data = yaml.safe_load(path.read_text())
+    data["tyres"]["front"]["scaling"] = {"LKY": 4.0}
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    result = CliRunner().invoke(app, ["check", str(path)])
+    assert result.exit_code == 2 and "steering.compliance_front" in result.output, result.output
+    assert "alternate from step to step above 18 km/h" in result.output, result.output
+    k = cornering_stiffness(plant.tyre_f, plant.p.fz_static_f)
+    assert k == pytest.approx(53.7e3, rel=0.01)
+    loop = min(plant.p.damping_f * MAX_SPEED_MPS, 0.1 * k)  # the faded damping's c_y v, restated
+    near = _with(plant, compliance_f=0.9 / loop)
     rec, _, status = simulate(near, initial_state(near, MAX_SPEED_MPS), actuation_array(3000), DT,
                               target_speed=MAX_SPEED_MPS)  # fmt: skip
     assert status == 0 and np.abs(np.diff(rec[-200:, s.S_DELTA])).max() < 1e-6
-    over = _with(plant, compliance_f=1.5 / (plant.p.damping_f * MAX_SPEED_MPS))  # what the check keeps out
-    rec, _, _ = simulate(over, initial_state(over, MAX_SPEED_MPS), actuation_array(3000), DT,
-                         target_speed=MAX_SPEED_MPS)  # fmt: skip
+    over = _with(plant, compliance_f=3.0 / loop)  # what the check keeps out
+    rec, _, _ = simulate(over, initial_state(over, 40.0), actuation_array(3000), DT, target_speed=40.0)
     assert np.abs(np.diff(rec[-200:, s.S_DELTA])).max() > 1e-2

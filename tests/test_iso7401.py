@@ -111,12 +111,14 @@ def test_evaluation_reproduces_the_second_order_closed_form():
 # ---------------------------------------------------------------------------------------
 
 
-def carcass_damping(plant, speed: float) -> tuple[float, float]:
-    """The carcass damping c (N s/m per tyre, front, rear) the plant applies at ``speed``.
+DAMPING_LEAD = 0.1  # the plant's bound c |V_cx| / K (esp_cli/vehicle/plant.py docstring), restated
 
-    Today a constant (vehicle file, default 2000 N s/m); issue 14 item 1 fades it with speed,
-    and this is the one place the reference must follow it."""
-    return plant.p.damping_f, plant.p.damping_r
+
+def carcass_damping(plant, speed: float, k_f: float, k_r: float) -> tuple[float, float]:
+    """The carcass damping c (N s/m per tyre, front, rear) the plant applies at ``speed`` in
+    straight running: the vehicle file's c, faded to 0.1 K / v where that is smaller (K the
+    tyre's cornering stiffness, N/rad, at static load). Written from the plant's docstring."""
+    return min(plant.p.damping_f, DAMPING_LEAD * k_f / speed), min(plant.p.damping_r, DAMPING_LEAD * k_r / speed)
 
 
 def linear_model(vehicle, plant, speed: float, damping: tuple[float, float] | None = None) -> signal.StateSpace:
@@ -139,11 +141,13 @@ def linear_model(vehicle, plant, speed: float, damping: tuple[float, float] | No
     the model reduces to :class:`~esp_cli.vehicle.linear.SingleTrack`'s gains."""
     p = plant.p
     st = single_track(vehicle, plant)
-    c_f, c_r = carcass_damping(plant, speed) if damping is None else damping
     v = speed
+    k_f = st.c_front / (2.0 - st.c_front * p.compliance_f)
+    k_r = st.c_rear / (2.0 - st.c_rear * p.compliance_r)
+    c_f, c_r = carcass_damping(plant, speed, k_f, k_r) if damping is None else damping
     axles = (
-        (st.c_front / (2.0 - st.c_front * p.compliance_f), p.compliance_f, p.sigma_a_f, c_f, st.lf, 1.0),
-        (st.c_rear / (2.0 - st.c_rear * p.compliance_r), p.compliance_r, p.sigma_a_r, c_r, -st.lr, 0.0),
+        (k_f, p.compliance_f, p.sigma_a_f, c_f, st.lf, 1.0),
+        (k_r, p.compliance_r, p.sigma_a_r, c_r, -st.lr, 0.0),
     )
     # state x = (beta, r, alpha_f, alpha_r); each axle's slip rate and tyre force as rows over (x, delta)
     a = np.zeros((4, 4))
@@ -230,14 +234,16 @@ def linear_run(request):
 
 
 # Measured agreement at 80 km/h, 1 m/s^2 (plant against reference, all three cars): yaw-rate
-# T_R -0.6 .. +0.4 %, T_P -6.6 .. +1.4 ms, overshoot +0.002 .. +0.003, a_y T_R -1.0 .. -0.2 %;
+# T_R -0.5 .. +0.6 %, T_P -5.1 .. +2.0 ms, overshoot +0.003 .. +0.004, a_y T_R -0.9 .. 0.0 %;
 # the steady yaw rate 0.9-1.4 % below. Tolerances about twice that. What remains: the plant's
 # tyre is nonlinear in load, and the lateral load transfer (even at 1 m/s^2) lowers the axle
 # stiffness slightly (hence the lower r_ss and a little more overshoot); its compliance steer
 # uses the previous step's force (1 ms late); the speed drops ~0.13 km/h under the cornering
-# drag; Ackermann toe. Without the carcass damping in the reference (lag alone) the plant is
-# 3.6-5.3 % slower in T_R and 45-62 ms later in T_P: the damping cancels most of the lag at
-# 80 km/h (issue 14 item 1), and these tolerances would fail.
+# drag; Ackermann toe. Against the lag alone (no damping in the reference) the plant is within
+# +0.0 .. +0.7 % in T_R and +2.6 .. +5.0 ms in T_P: at 80 km/h the faded damping (0.1 K / v,
+# about 240 N s/m) is a small share. Before the damping faded with speed (2000 N s/m at every
+# speed) the plant was 3.6-5.3 % slower than the lag alone in T_R and 45-62 ms later in T_P
+# (the damping, through the compliance steer, lengthened the lag by 1 + e c v at 80 km/h).
 TOL_T_RESPONSE = 0.02  # relative
 TOL_T_PEAK = 0.012  # s
 TOL_OVERSHOOT = 0.008  # absolute (0.8 % points)
@@ -275,3 +281,80 @@ def test_step_steer_metrics_agree_with_the_independent_evaluation(linear_run):
     assert got["overshoot"] == pytest.approx(yaw["overshoot"], abs=1e-5), name
     assert got["ay_t_response_s"] == pytest.approx(ay["t_response"], abs=1e-6), name
     assert got["tb_factor"] == pytest.approx(yaw["t_peak"] * beta_ss, abs=1e-3 * beta_ss), name
+
+
+# ---------------------------------------------------------------------------------------
+# ISO 7401 sinusoidal input: the yaw-rate frequency response at 100 km/h
+# ---------------------------------------------------------------------------------------
+
+SINE_SPEED = 100 / 3.6  # m/s: above ~60 km/h an undamped-in-speed carcass damping cancels the tyre lag
+SINE_FREQUENCIES = (0.5, 1.0)  # Hz
+SINE_PERIODS = 4  # whole periods fitted, after one period faded in and one of settling
+TOL_GAIN = 0.03  # relative
+TOL_PHASE = 2.0  # deg
+
+
+def sine_response(plant, frequency: float, swa_amplitude: float, throttle: float) -> tuple[complex, complex]:
+    """The plant's steady sinusoidal yaw response r / delta (rad/s per rad of road-wheel angle)
+    at ``frequency``, and the input's own phasor: least-squares fit of sin, cos and a constant
+    over SINE_PERIODS whole periods, after a sin^2 fade-in of one period and one settling period."""
+    w = 2.0 * math.pi * frequency
+    period = 1.0 / frequency
+    t_start = 0.5
+    n = int(round((t_start + (2 + SINE_PERIODS) * period) / DT))
+    t = np.arange(n) * DT
+    tau = np.maximum(t - t_start, 0.0)
+    envelope = np.where(tau < period, np.sin(0.5 * math.pi * tau / period) ** 2, 1.0)
+    act = actuation_array(n)
+    act[:, s.SWA] = swa_amplitude * envelope * np.sin(w * tau)
+    act[:, s.THROTTLE] = throttle
+    rec, _, status = simulate(plant, initial_state(plant, SINE_SPEED), act, DT)
+    assert status == STATUS_OK
+    fit = t >= t[-1] - SINE_PERIODS * period + 0.5 * DT
+    basis = np.column_stack([np.sin(w * t[fit]), np.cos(w * t[fit]), np.ones(fit.sum())])
+
+    def phasor(y: np.ndarray) -> complex:
+        (a, b, _), *_ = np.linalg.lstsq(basis, y[fit], rcond=None)
+        return complex(a, b)  # y = Im((a + j b) e^{j w t}) = a sin + b cos
+
+    delta = phasor(act[:, s.SWA] / plant.p.steer_ratio)
+    return phasor(rec[:, s.S_R]) / delta, delta
+
+
+@pytest.fixture(scope="module", params=VEHICLE_FILES, ids=[p.stem for p in VEHICLE_FILES])
+def sine_runs(request):
+    vehicle, plant = load_vehicle(request.param)
+    st = single_track(vehicle, plant)
+    swa = AY_LINEAR / (SINE_SPEED * st.yaw_rate_gain(SINE_SPEED)) * plant.p.steer_ratio
+    throttle = holding_throttle(plant, SINE_SPEED)
+    got = {f: sine_response(plant, f, swa, throttle)[0] for f in SINE_FREQUENCIES}
+    return request.param.stem, vehicle, plant, got
+
+
+def _reference(vehicle, plant, frequency: float, damping) -> complex:
+    """The linear model's r / delta at ``frequency``: C (j w I - A)^-1 B + D, solved directly
+    (scipy's freqresp goes through a badly conditioned transfer-function form here)."""
+    sys = linear_model(vehicle, plant, SINE_SPEED, damping=damping)
+    jw = 2j * math.pi * frequency
+    x = np.linalg.solve(jw * np.eye(sys.A.shape[0]) - sys.A, sys.B[:, 0])
+    return complex(sys.C[0] @ x + sys.D[0, 0])
+
+
+def test_plant_yaw_frequency_response_is_the_relaxation_models(sine_runs):
+    """ISO 7401 sinusoidal input at 100 km/h, 0.5 and 1 Hz, a_y about 1 m/s^2: the plant's
+    r / delta against the linear single-track model with first-order tyre lag and NO carcass
+    damping (the relaxation model alone), gain within 3 %, phase within 2 deg. The same
+    comparison against the model with the full 2000 N s/m damping at every speed (what the
+    plant did before the damping faded with speed) must differ by more than the tolerance at
+    1 Hz, or the test could not tell the two apart."""
+    name, vehicle, plant, got = sine_runs
+    for frequency, h in got.items():
+        ref = _reference(vehicle, plant, frequency, damping=(0.0, 0.0))
+        gain = abs(h) / abs(ref) - 1.0
+        phase = math.degrees(np.angle(h / ref))
+        print(f"{name} {frequency} Hz: gain {abs(h):.4f} 1/s, ref {abs(ref):.4f} ({gain:+.2%}), phase {phase:+.2f} deg")
+        assert abs(gain) <= TOL_GAIN, (name, frequency, gain)
+        assert abs(phase) <= TOL_PHASE, (name, frequency, phase)
+    old = _reference(vehicle, plant, 1.0, damping=(plant.p.damping_f, plant.p.damping_r))
+    lag = _reference(vehicle, plant, 1.0, damping=(0.0, 0.0))
+    assert abs(abs(old) / abs(lag) - 1.0) > TOL_GAIN or abs(math.degrees(np.angle(old / lag))) > TOL_PHASE, name

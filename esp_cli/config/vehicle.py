@@ -152,7 +152,9 @@ class Tyre(Strict):
     inflation_pressure: Q("bar", gt=0)
     mu_nominal: Q("1", gt=0) = 1.0  # road friction the property file was measured on
     scaling: dict[str, Q("1")] = Field(default_factory=dict)
-    carcass_damping: Q("N s/m", ge=0) = 2000.0  # damping of the contact-patch deflection, both directions
+    # damping of the contact-patch deflection, both directions; the lateral share fades with
+    # speed to 0.1 K_y / v so that it never cancels the relaxation's lag (vehicle/plant.py)
+    carcass_damping: Q("N s/m", ge=0) = 2000.0
     # extra damping that fades in below 2 m/s (MF-Tyre's low-speed damping); default:
     # 0.7 of critical for a quarter of the car on one tyre's longitudinal stiffness
     low_speed_damping: Q("N s/m", ge=0) | None = None

@@ -12,7 +12,7 @@ from scipy.optimize import brentq
 from ..config.vehicle import Vehicle, tyre_path
 from . import signals as s
 from .aligning import load_aligning
-from .plant import Plant, PlantParams
+from .plant import DAMPING_LEAD, Plant, PlantParams
 from .powertrain import fixed_gears, fixed_table, initial_gear
 from .tyre import load_tyre, mf_forces, relaxation_lengths
 
@@ -214,7 +214,7 @@ def check_plant(plant: Plant, file: Path) -> None:
     """What the schema cannot see field by field: each axle's tyre rolls in equilibrium at its
     static load (:func:`initial_state` finds its slip), corners at it, and its compliance steer
     does not turn the axle's stiffness negative (1 + K e > 0) nor, with the carcass damping,
-    alternate from step to step up to the fastest maneuver speed (e c_d v < 1)."""
+    alternate from step to step up to the fastest maneuver speed (e c_y v < 1)."""
     from ..errors import InputError
     from .tyre import cornering_stiffness
 
@@ -240,17 +240,21 @@ def check_plant(plant: Plant, file: Path) -> None:
                 "the axle would corner the wrong way",
             )  # fmt: skip
         # The compliance steer takes the previous step's side force, whose carcass-damping share
-        # c_d v (delta_n - delta_{n-1}) reacts to the toe: a loop of gain e c_d v, which alternates
+        # c_y v (delta_n - delta_{n-1}) reacts to the toe: a loop of gain e c_y v, which alternates
         # step by step above about 1 (measured on the BMW straight at 70 m/s: settled at 1.1, 0.08 rad
-        # from step to step at 1.5). Bounded at 1 at the fastest maneuver speed the schema allows.
+        # from step to step at 1.5). The lateral damping fades to c_y = DAMPING_LEAD K / v
+        # (plant.py), so the gain grows as e c v up to e DAMPING_LEAD K and stays there; bounded at
+        # 1 at the fastest maneuver speed the schema allows, with K at the static load.
         damping = p.damping_f if axle == "front" else p.damping_r
-        gain = abs(e) * damping * MAX_SPEED_MPS
+        loop = min(damping * MAX_SPEED_MPS, DAMPING_LEAD * k)  # c_y v at the fastest speed, N/rad
+        gain = abs(e) * loop
         if gain >= 1.0:
             raise InputError(
                 file, f"steering.compliance_{axle}",
-                f"{e:.3g} rad/N with the tyre's carcass damping {damping:.4g} N s/m gives e c_d v = {gain:.3g} at "
-                f"{MAX_SPEED_MPS * 3.6:.0f} km/h (>= 1): the compliance steer would alternate from step to step "
-                f"above {1.0 / (abs(e) * damping) * 3.6:.0f} km/h; at most {1.0 / (damping * MAX_SPEED_MPS):.3g} rad/N",
+                f"{e:.3g} rad/N with the tyre's carcass damping {damping:.4g} N s/m (faded to {DAMPING_LEAD:g} K / v "
+                f"at speed, K = {k:.4g} N/rad) gives e c v = {gain:.3g} at {MAX_SPEED_MPS * 3.6:.0f} km/h (>= 1): the "
+                f"compliance steer would alternate from step to step above {1.0 / (abs(e) * damping) * 3.6:.0f} km/h; "
+                f"at most {1.0 / loop:.3g} rad/N",
             )  # fmt: skip
 
 

@@ -52,7 +52,18 @@ standstill, where the tyre acts as a spring of stiffness C / sigma. A carcass da
 c acts on the deflection rate u' = sigma dk/dt (resp. sigma da/dt), F = F_MF(k) +
 c u', bounded by the peak force: it damps the wheel-spin/tyre mode, lightly damped by
 |V_cx| / sigma alone at low speed, and keeps a car at rest from rocking on its tyres
-(at rest it reduces to a damper c V_sx). Below 2 m/s a low-speed damping c_low
+(at rest it reduces to a damper c V_sx). With the relaxation the side force's response to
+the contact's lateral slip velocity is (C / V)(1 + s c sigma / C) / (1 + s sigma / V),
+V = |V_cx|: the damping's zero cancels the relaxation's pole at V = C / c (80-100 km/h on
+the bundled cars at c = 2000 N s/m) and makes the tyre lead above it. So the lateral c fades
+with speed to c_eff = min(c, 0.1 C / V), C = D_y / alpha_lin the cornering stiffness at the
+wheel's load: the zero stays a decade faster than the pole, and the yaw response at 100 km/h
+and 1 Hz is the relaxation model's (tests/test_iso7401.py: within 1.1 % and 0.4 deg; with c
+at every speed the BMW was 7 % low in gain and 3 deg ahead in phase). The longitudinal c is not faded: the
+wheel-spin mode (11-17 Hz on the bundled cars) is damped by V / sigma_k alone only weakly at
+moderate speed, and the same fade would drop its damping ratio from about 0.7 to 0.32 at
+15-20 m/s (linearised wheel on its tyre spring); the lead it gives the braking force sets in
+only above K_x / c, about 150 km/h. Below 2 m/s a low-speed damping c_low
 (1 + cos(pi |V_cx| / 2 m/s)) / 2 adds to c (as MF-Tyre does below VXLOW), so that a car
 braked to rest settles instead of rocking on its tyre springs. Below 2 m/s
 the slip states are bounded by |k| <= D_x / K_x and |a| <= D_y / K_y (the deflection at
@@ -107,6 +118,7 @@ from .tyre import MFTyre, ellipse_clamp, mf_forces, peak_slip
 
 LOW_SLIP = 0.005  # braking slip below which the ABS needs no peak-slip estimate
 SETTLE_SPEED = 2.0  # m/s, below which the tyre deflection is bounded by friction
+DAMPING_LEAD = 0.1  # the carcass damping's zero / the relaxation's pole, at most: c |V_cx| / K
 
 
 class PlantParams(NamedTuple):
@@ -452,7 +464,8 @@ def contact(body: Body, state, i, steer: Steer, fz, plant: Plant, mu_default, pa
     implicit in the |V_cx| decay: k' = (k - dt/sigma_k V_sx) / (1 + dt/sigma_k |V_cx|),
     a' = (a + dt/sigma_a V_cy) / (1 + dt/sigma_a |V_cx|), each bounded near standstill (see
     the module doc). Forces: Magic Formula 6.1 at (F_z, k, a, mu / mu_nominal), plus the
-    carcass damping c sigma dk/dt (resp. -c sigma da/dt) within the peak forces D_x, D_y,
+    carcass damping c sigma dk/dt (resp. -c_y sigma da/dt, c_y = min(c, 0.1 K_y / |V_cx|):
+    faded with speed, the module doc) within the peak forces D_x, D_y,
     then the friction ellipse (F_x / D_x)^2 + (F_y / D_y)^2 <= 1. Body-frame force
     (F_x cos delta - F_y sin delta, F_x sin delta + F_y cos delta), N, and its yaw moment
     x_i F_y,body - y_i F_x,body, N m."""
@@ -523,8 +536,19 @@ def contact(body: Body, state, i, steer: Steer, fz, plant: Plant, mu_default, pa
     # friction bounds to where the linear force reaches the peak; the bound widens
     # to the full slip range by SETTLE_SPEED.
     blend = min(speed * (1.0 / SETTLE_SPEED), 1.0)
+    # the lateral carcass damping faded with speed to c <= DAMPING_LEAD K_y / |V_cx| (K_y = D_y /
+    # alpha_lin, the cornering stiffness at this load): its zero c sigma_a / K_y then stays a decade
+    # faster than the relaxation's pole sigma_a / |V_cx|, so the tyre lags at speed instead of
+    # leading (it led above K_y / c, 80-100 km/h on the bundled cars). Longitudinal: kept, see the
+    # module doc (the wheel-spin mode needs it)
+    damping_x = damping
+    damping_y = damping
+    if damping * speed * f.alpha_lin > DAMPING_LEAD * f.dy:
+        damping_y = DAMPING_LEAD * f.dy / (f.alpha_lin * speed)
     if blend < 1.0:
-        damping += low_damping * 0.5 * (1.0 + math.cos(math.pi * blend))
+        extra = low_damping * 0.5 * (1.0 + math.cos(math.pi * blend))
+        damping_x += extra
+        damping_y += extra
     dts_k = dt / sig_k
     dts_a = dt / sig_a
     k_cap = f.kappa_lin + blend * (1.5 - f.kappa_lin)
@@ -535,8 +559,8 @@ def contact(body: Body, state, i, steer: Steer, fz, plant: Plant, mu_default, pa
     # (the old slip taken to the new bound, so a shrinking bound is not a deflection rate)
     kappa_rate = (kappa_new - min(max(kappa, -k_cap), k_cap)) * inv_dt
     alpha_rate = (alpha_new - min(max(alpha, -a_cap), a_cap)) * inv_dt
-    fx = min(max(f.fx + damping * sig_k * kappa_rate, -f.dx), f.dx)
-    fy_damp = damping * sig_a * alpha_rate
+    fx = min(max(f.fx + damping_x * sig_k * kappa_rate, -f.dx), f.dx)
+    fy_damp = damping_y * sig_a * alpha_rate
     fy = min(max(f.fy - fy_damp, -f.dy), f.dy)  # F_y ~ -C alpha in ISO signs
     fx, fy = ellipse_clamp(fx, fy, f.dx, f.dy)  # the tyre's bound, after the damping
 
