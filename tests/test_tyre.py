@@ -157,3 +157,39 @@ def test_no_load_no_force(tyre):
 def test_unknown_scaling_factor_is_rejected():
     with pytest.raises(InputError, match="LMUZ"):
         load_tyre(TIR, 2.0, {"LMUZ": 1.0})
+
+
+def _with_side(tmp_path, side_line: str | None):
+    lines = [line for line in TIR.read_text().splitlines(True) if not line.startswith("TYRESIDE")]
+    if side_line is not None:
+        at = next(k for k, line in enumerate(lines) if line.startswith("FITTYP")) + 1
+        lines.insert(at, side_line + "\n")
+    path = tmp_path / "side.tir"
+    path.write_text("".join(lines))
+    return path
+
+
+def test_a_right_hand_file_is_used_unmirrored_on_the_right(tyre, tmp_path):
+    """TYRESIDE = 'RIGHT': the file describes the right-hand tyre, so on the right (side -1) it
+    gives the file's own forces, which the LEFT file gives on the left, bit for bit; on the left
+    its mirror. The sample's offsets (PHY1, PVY1 != 0) make the mirror differ from the file by
+    more than 10 N near zero slip angle, so a reader that ignored TYRESIDE fails here. A missing
+    key is 'LEFT' (MF-Tyre's default)."""
+    right_file = load_tyre(_with_side(tmp_path, "TYRESIDE = 'right'  $ any case"), 2.0, {})
+    differs = 0.0
+    for kappa in (-0.1, 0.0, 0.05):
+        for alpha in (-0.1, -0.005, 0.0, 0.01, 0.2):
+            own = mf_forces(tyre, 4200.0, kappa, alpha, 1.0, 1.0)
+            assert mf_forces(right_file, 4200.0, kappa, alpha, 1.0, -1.0) == own
+            assert mf_forces(right_file, 4200.0, kappa, -alpha, 1.0, 1.0).fy == -own.fy
+            differs = max(differs, abs(mf_forces(tyre, 4200.0, kappa, alpha, 1.0, -1.0).fy - own.fy))
+    assert differs > 10.0
+    assert load_tyre(_with_side(tmp_path, None), 2.0, {}) == tyre
+
+
+def test_an_unknown_tyre_side_names_file_key_and_line(tmp_path):
+    path = _with_side(tmp_path, "TYRESIDE = 'BOTH'")
+    line = next(k for k, text in enumerate(path.read_text().splitlines(), start=1) if text.startswith("TYRESIDE"))
+    with pytest.raises(InputError) as err:
+        load_tyre(path, 2.0, {})
+    assert str(path) in str(err.value) and "TYRESIDE" in str(err.value) and f"line {line}" in str(err.value)

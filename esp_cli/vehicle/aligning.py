@@ -115,7 +115,8 @@ def aligning_moment(
     ``side`` +1 left / -1 right; see the module doc for the equations."""
     if fz <= 0.0:
         return 0.0
-    al = side * alpha  # mirrored into the left-hand tyre
+    side = side * t.SIDE  # against the file's side (TYRESIDE), as the forces
+    al = side * alpha  # mirrored into the file's tyre
     fyl = side * fy
     dfz = (fz - t.FZ0) / t.FZ0
     dpi = t.DPI

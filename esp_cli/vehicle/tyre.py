@@ -10,7 +10,9 @@ slip kappa = -V_sx / |V_cx| (< 0 when braking), slip angle alpha with
 tan(alpha) = V_sy / |V_cx|; with PKY1 < 0 a positive slip angle gives a negative
 side force. A tyre mounted on the right-hand side is the mirror image of the
 left-hand one (``side = -1``): F_y,right(alpha) = -F_y,left(-alpha), which makes a
-symmetric vehicle respond exactly mirrored to mirrored inputs.
+symmetric vehicle respond exactly mirrored to mirrored inputs. The file states which
+tyre it describes (TYRESIDE, 'LEFT' by default): a right-hand file is used unmirrored on
+the right and mirrored on the left.
 
 Inputs and outputs
 
@@ -80,6 +82,7 @@ class MFTyre(NamedTuple):
     FZ0: float  # F_z0' = FNOMIN * LFZO, N
     R0: float  # unloaded radius, m
     DPI: float  # (p - NOMPRES) / NOMPRES
+    SIDE: float  # +1: the file describes a left-hand tyre (TYRESIDE 'LEFT', the default), -1 a right-hand one
     LCX: float
     LMUX: float
     LEX: float
@@ -158,7 +161,9 @@ class MFTyre(NamedTuple):
     PTY2: float
 
 
-_COEFF_NAMES = MFTyre._fields[3 + len(SCALING_NAMES) - 1 :]
+# the file's own coefficients: every field but the derived ones and the scaling factors
+_DERIVED_FIELDS = ("FZ0", "R0", "DPI", "SIDE")
+_COEFF_NAMES = tuple(f for f in MFTyre._fields if f not in _DERIVED_FIELDS and f not in SCALING_NAMES)
 
 # MF 5.2 (PAC2002) as a special case of the MF 6.1 formula this module evaluates. At zero camber
 # and without turn slip the two differ in the pure- and combined-slip forces only by these MF 6.1
@@ -207,6 +212,20 @@ class TyreForces(NamedTuple):
     dy: float  # peak lateral force D_y, N
     kappa_lin: float  # D_x / K_xk: the slip at which the linear force would reach the peak
     alpha_lin: float  # D_y / K_ya, rad
+
+
+def _file_side(path: Path, tir: dict[str, float | str], lines: dict[str, int]) -> float:
+    """+1 for a file of a left-hand tyre, -1 for a right-hand one (key ``TYRESIDE`` of [MODEL],
+    'LEFT' or 'RIGHT', any case; MF-Tyre takes a missing key as 'LEFT'). A file describes the
+    tyre on the side it was measured on; on the other side of the car the tyre is its mirror
+    image, F_y(alpha) -> -F_y(-alpha) (module doc)."""
+    from ..errors import InputError
+
+    side = tir.get("TYRESIDE", "LEFT")
+    if isinstance(side, str) and side.strip().upper() in ("LEFT", "RIGHT"):
+        return 1.0 if side.strip().upper() == "LEFT" else -1.0
+    shown = f"{side:g}" if isinstance(side, float) else repr(side[:40])
+    raise InputError(path, "TYRESIDE", f"line {lines['TYRESIDE']}: {shown}: must be 'LEFT' or 'RIGHT'")
 
 
 def load_tyre(path: Path, inflation_pressure_bar: float, scaling: dict[str, float]) -> MFTyre:
@@ -259,6 +278,7 @@ def load_tyre(path: Path, inflation_pressure_bar: float, scaling: dict[str, floa
         FZ0=num("FNOMIN") * lam["LFZO"],
         R0=num("UNLOADED_RADIUS"),
         DPI=dpi,
+        SIDE=_file_side(path, tir, lines),
         **({name: lam[name] for name in SCALING_NAMES if name != "LFZO"} | lengths),
         **coeffs,
     )
@@ -461,7 +481,8 @@ def mf_forces(
     to a caller that applies it after adding forces of its own."""
     if fz <= 0.0:
         return TyreForces(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    a = side * alpha  # mirror a right-hand tyre into the left-hand coefficients
+    side = side * t.SIDE  # the wheel's side against the file's: a file used on its own side is not mirrored
+    a = side * alpha  # mirror a tyre on the other side into the file's coefficients
     dfz = (fz - t.FZ0) / t.FZ0
     dpi = t.DPI
     lam_x = t.LMUX * lam_mu
