@@ -7,6 +7,10 @@ at each end, then 1 s straight. Printed: the median wall time of each over sever
 ours after a warm-up call so compilation is excluded, and the ratio; each model's accuracy
 against a fine-step reference of itself; and the two trajectories' figures side by side.
 They are different models: the side-by-side figures show both and do not claim they agree.
+Ours runs the bundled file as it is, on ``pac2002_chrono_sedan.tir`` (CommonRoad's tyre WITH its
+load terms), while CommonRoad's tyre is load-linear; ``bench/commonroad_crosscheck.py`` compares
+them like for like (the same load-linear tyre in both) on both CommonRoad cars, and prints the
+bundled car's difference too.
 
 CommonRoad (PyPI ``commonroad-vehicle-models``): ``vehicle_dynamics_mb`` with
 ``parameters_vehicle1`` and ``init_mb``, integrated with ``scipy.integrate.solve_ivp``.

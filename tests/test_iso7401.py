@@ -233,36 +233,49 @@ def linear_run(request):
     return request.param.stem, t, swa, rec, lin
 
 
-# Measured agreement at 80 km/h, 1 m/s^2 (plant against reference, all three cars): yaw-rate
-# T_R -0.5 .. +0.6 %, T_P -5.1 .. +2.0 ms, overshoot +0.003 .. +0.004, a_y T_R -0.9 .. 0.0 %;
-# the steady yaw rate 0.9-1.4 % below. Tolerances about twice that. What remains: the plant's
-# tyre is nonlinear in load, and the lateral load transfer (even at 1 m/s^2) lowers the axle
-# stiffness slightly (hence the lower r_ss and a little more overshoot); its compliance steer
-# uses the previous step's force (1 ms late); the speed drops ~0.13 km/h under the cornering
-# drag; Ackermann toe. Against the lag alone (no damping in the reference) the plant is within
-# +0.0 .. +0.7 % in T_R and +2.6 .. +5.0 ms in T_P: at 80 km/h the faded damping (0.1 K / v,
-# about 240 N s/m) is a small share. Before the damping faded with speed (2000 N s/m at every
-# speed) the plant was 3.6-5.3 % slower than the lag alone in T_R and 45-62 ms later in T_P
-# (the damping, through the compliance steer, lengthened the lag by 1 + e c v at 80 km/h).
-TOL_T_RESPONSE = 0.02  # relative
+# Measured agreement at 80 km/h, 1 m/s^2 (plant against reference): yaw-rate T_R -2.2 .. -0.5 %,
+# overshoot +0.001 .. +0.003, a_y T_R -1.3 .. -0.9 %; the steady yaw rate 0.9-2.2 % below; T_P
+# (BMW) -5.1 ms. Tolerances about twice that, T_R 1.4 x (3 %: still far from the 3.6-5.3 % of
+# the undamped-in-speed carcass damping below). The Escort and Vanagon (CommonRoad's tyre with
+# its load terms, pac2002_chrono_sedan.tir; linear understeer gradient 0.36 / 0.14 deg/g) are
+# overdamped at 80 km/h: the reference overshoots 0.04 % / 0.0 % (the plant 0.11 / 0.07 %), so
+# its peak time is not defined (its maximum sits on the flat end of the record): T_P is
+# compared only where the reference overshoots (PEAK_DEFINED). What remains: every car's tyre
+# is nonlinear in load, and the lateral load transfer (even at 1 m/s^2) lowers the axle
+# stiffness as the roll builds up, so the plant settles lower (hence the lower r_ss, a little
+# more overshoot, and a shorter T_R: 90 % of a lower end value is reached earlier). With the load
+# transfer removed (h_cg 0.02 m, roll centres on the ground; a diagnostic, not a test) T_R is
+# +0.7 % (BMW), +1.6 % (Escort), +1.0 % (Vanagon) and r_ss within 0.3 % of the reference (the
+# rolling resistance's yaw moment goes with it). On all cars the rolling resistance (0.012 F_z
+# per wheel, larger on the outer wheels) gives a yaw moment against the turn (1.3-1.7 % of r_ss
+# in bench/commonroad_crosscheck.py's 80 km/h step); the compliance steer uses the previous step's
+# force (1 ms late); the speed drops ~0.13 km/h under the cornering drag; Ackermann toe. Against
+# the lag alone (no damping in the reference) the BMW is within +0.0 .. +0.7 % in T_R and
+# +2.6 .. +5.0 ms in T_P: at 80 km/h the faded damping (0.1 K / v, about 240 N s/m) is a small
+# share. Before the damping faded with speed (2000 N s/m at every speed) the plant was 3.6-5.3 %
+# slower than the lag alone in T_R and 45-62 ms later in T_P (the damping, through the
+# compliance steer, lengthened the lag by 1 + e c v at 80 km/h).
+TOL_T_RESPONSE = 0.03  # relative
 TOL_T_PEAK = 0.012  # s
 TOL_OVERSHOOT = 0.008  # absolute (0.8 % points)
+PEAK_DEFINED = 0.005  # the reference's overshoot above which its peak time is defined (5 x the plant's 0.11 %)
 
 
 def test_plant_yaw_response_matches_the_linear_model(linear_run):
     name, t, swa, rec, lin = linear_run
     plant, ref = iso7401(t, swa, rec[:, s.S_R]), iso7401(t, swa, lin[:, 0])
     assert plant["t_response"] == pytest.approx(ref["t_response"], rel=TOL_T_RESPONSE), name
-    assert plant["t_peak"] == pytest.approx(ref["t_peak"], abs=TOL_T_PEAK), name
+    if ref["overshoot"] > PEAK_DEFINED:
+        assert plant["t_peak"] == pytest.approx(ref["t_peak"], abs=TOL_T_PEAK), name
     assert plant["overshoot"] == pytest.approx(ref["overshoot"], abs=TOL_OVERSHOOT), name
-    assert plant["steady"] == pytest.approx(ref["steady"], rel=0.025), name  # 0.9-1.4 % below, measured
+    assert plant["steady"] == pytest.approx(ref["steady"], rel=0.025), name  # 0.9-2.2 % below, measured
 
 
 def test_plant_lateral_acceleration_response_matches_the_linear_model(linear_run):
     name, t, swa, rec, lin = linear_run
     plant, ref = iso7401(t, swa, rec[:, s.S_AY]), iso7401(t, swa, lin[:, 1])
     assert plant["t_response"] == pytest.approx(ref["t_response"], rel=TOL_T_RESPONSE), name
-    assert plant["steady"] == pytest.approx(AY_LINEAR, rel=0.03), name  # 1.0-1.5 % below, measured
+    assert plant["steady"] == pytest.approx(AY_LINEAR, rel=0.03), name  # 1.0-2.3 % below, measured
 
 
 def test_step_steer_metrics_agree_with_the_independent_evaluation(linear_run):

@@ -115,12 +115,16 @@ def test_where_no_esp_spins_redesigned_does_not(low_mu, request, maneuver, car):
     assert none.status != "spun" or redesigned.status != "spun"
 
 
-# Single sensor faults: the Escort fails the rule, the others hold it.
+# Single sensor faults: the Escort fails the rule, the others hold it. (On its former stand-in tyre
+# with 0.25 deg/kN compliance steer the brake variants also ended 'spun' on ISO 3888-1 with
+# healthy sensors; on CommonRoad's load-linear tyre it held the rule; on the full set, its
+# bundled tyre since then, healthy sensors are 'ok' in every variant and these faults fail it.)
 ESCORT_FAULTS = (
-    "Ford Escort on ISO 3888-1: the brake variants end 'spun' by heading even with healthy sensors "
-    "(the ESP turns the understeering car in, the 270 deg/s driver overshoots the second lane change "
-    "by 20 m and turns round at full lock, |beta| <= 4 deg), and undetected faults (yaw rate, a_y or "
-    "steering angle stuck, 0 % detected) make every variant spin on the low-mu lane change"
+    "Ford Escort (pac2002_chrono_sedan.tir): an undetected stuck yaw-rate signal (0 % detected) makes "
+    "every variant spin on ISO 3888-1 at 100 km/h and on the low-mu lane change, where no ESP stays on "
+    "course (max |beta| 6.9 and 1.4 deg); on ISO 3888-1 'redesigned' also ends 'spun' with a yaw-rate "
+    "offset (detected), a drifting yaw rate or a stuck a_y, and 'improved' with an a_y offset; on the "
+    "low-mu lane change 'improved' reaches |beta| 4.2 deg with a drifting yaw rate (detected), none 1.4 deg"
 )
 
 

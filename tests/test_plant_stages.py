@@ -65,12 +65,15 @@ MID_CORNER = {
     "PEAK_MU": [1.0, 1.0, 1.0, 1.0],
 }
 
-# Contact stage at the mid-corner, per wheel FL, FR, RL, RR (recorded, see module doc)
+# Contact stage at the mid-corner, per wheel FL, FR, RL, RR (recorded, see module doc). Re-recorded
+# when the lateral carcass damping began to fade with speed (issue 14): only fy moved (by up to 1.6 %,
+# the damping share at 76 km/h) and, through the friction ellipse, the saturated FL wheel's fx (0.27 %);
+# the slips, peak forces and slip velocities are bit-identical.
 GOLDEN_CONTACT = {
     "kappa": [-0.06609182041495591, -0.01740908223337531, -0.03301906169794028, -0.011335261610752732],
     "alpha": [-0.08667093572088022, -0.07651654350640334, -0.07065603675586318, -0.07091298127886739],
-    "fx": [-1552.8354212580716, -1607.6200123819513, -856.6714569960449, -918.1303129472154],
-    "fy": [1748.2127762959574, 4103.782975408329, 1480.9406584411456, 3613.0543079750314],
+    "fx": [-1548.7038034447135, -1607.6200123819513, -856.6714569960449, -918.1303129472154],
+    "fy": [1751.0674785063195, 4107.383025042053, 1457.1189148370186, 3591.2277876239978],
     "fx_peak": [2516.3153638970957, 6566.434406807781, 2002.345411522574, 5475.924213113164],
     "fy_peak": [2221.7036496151477, 5836.392459953497, 1766.6778198568816, 4857.202386024355],
     "vsx": [1.4036333211989234, 0.3686378465762538, 0.7423365339342372, 0.24513535461361874],
@@ -255,12 +258,16 @@ def test_contact_kinematics_and_body_frame_closed_form(bmw, corner):
 
 
 def test_contact_saturates_on_the_friction_ellipse(bmw, corner):
-    """Deep combined slip: the resultant sits on the ellipse (F_x / D_x)^2 + (F_y / D_y)^2 = 1."""
+    """Deep combined slip whose longitudinal deflection relaxes fast (the slip states at -0.6 and
+    -0.4 with the wheels rolling freely): the Magic Formula force plus the carcass damping of that
+    relaxation lies outside the friction ellipse and is put back onto it, (F_x / D_x)^2 +
+    (F_y / D_y)^2 = 1. (The Magic Formula's own combined-slip force at these slips lies inside:
+    0.48 of the ellipse with the wheels nearly locked, where the deflection barely moves.)"""
     _, plant = bmw
     state, act = corner
     state[s.KAPPA : s.KAPPA + 4] = -0.6
     state[s.ALPHA : s.ALPHA + 4] = -0.4
-    state[s.OMEGA : s.OMEGA + 4] = 0.4 * state[s.VX] / plant.p.re_r  # the wheels nearly locked
+    state[s.OMEGA : s.OMEGA + 4] = state[s.VX] / plant.p.re_r  # rolling: the deflection relaxes at |V_cx| / sigma
     for t in _contacts(plant, state, act):
         ratio = (t.fx / t.fx_peak) ** 2 + (t.fy / t.fy_peak) ** 2
         assert 0.999 <= math.sqrt(ratio) <= 1.0 + 1e-12

@@ -44,22 +44,35 @@ steering:
   ratio: {value: 20.0, source: "estimate: manual rack of a small 1980s car, about 3.5-4 turns lock to lock; ratio not found"}
   ackermann: {value: 0.5, source: "estimate: partial Ackermann, usual for passenger cars"}
   max_steering_wheel_angle: {value: 720 deg, source: "estimate: same plant input limit as the other bundled vehicles (CommonRoad's own limit is +-0.91 rad at the road wheels, a model bound)"}
-  compliance_front: {value: 0.25 deg/kN, source: "estimate: manual rack-and-pinion steering of a light compact; passenger-car front compliance steer is usually 0.1-0.3 deg/kN"}
-  compliance_rear: {value: 0 deg/kN, source: "estimate: no rear compliance steer modelled for this axle"}
+  # Side-force compliance steer: none. No source gives it for this car, and CommonRoad's model
+  # has none: its K_lt (1.028e-5 m/N per tyre) is a LATERAL compliance of tyre, wheel and
+  # suspension (the contact patch moves sideways, shifting the wheel load's roll lever in
+  # vehicle_dynamics_mb), not a steer angle. Before the CommonRoad tyre the front had an
+  # unsourced estimate of 0.25 deg/kN (bench/commonroad_crosscheck.py rebuilds that variant).
+  compliance_front: {value: 0 deg/kN, source: "none: no source gives a compliance steer for this car; CommonRoad set 1 has none (its K_lt = 1.028e-5 m/N is a lateral compliance, not a steer angle)"}
+  compliance_rear: {value: 0 deg/kN, source: "none: no source gives a compliance steer for this car; CommonRoad set 1 has none"}
 
 tyres:
+  # CommonRoad's tyre (the ADAMS handbook tyre of its multi-body model) with its load terms:
+  # Project Chrono's copy of the same set (every coefficient CommonRoad gives is equal), plus
+  # CommonRoad's combined-slip terms; see the file's header. The file's own LFZO 0.81 is used
+  # (F_z0' = 3928.5 N; no override: no source gives another). At this car's mean static wheel
+  # load, 3006 N (1225.9 kg x 9.81 / 4), dfz = -0.235 and K_y = 19.11 F_z; CommonRoad's
+  # load-linear form has K_y = 21.92 F_z at every load.
+  # To select CommonRoad's load-linear form instead (as bench/commonroad_crosscheck.py does for
+  # its like-for-like rows): file tyres/pac2002_commonroad.tir with scaling {LFZO: 0.75, LSGKP:
+  # 1.333333, LSGAL: 1.333333} (relaxation lengths of the former stand-in at this car's loads).
+  # To select the former stand-in: file tyres/mf61_sample_205-60R15.tir (MF 6.1 sample,
+  # modelica-3rdparty/ExternData, BSD-2-Clause), inflation_pressure 2.0 bar (its NOMPRES),
+  # scaling {LFZO: 0.75} (mean static wheel load 3006 N / its FNOMIN 4000 N), and
+  # steering.compliance_front 0.25 deg/kN as it had.
   front: &tyre
-    file: {value: tyres/mf61_sample_205-60R15.tir, source: "MF 6.1 sample property file (modelica-3rdparty/ExternData, BSD-2-Clause; credited to the example tyre in Pacejka, Tire and Vehicle Dynamics); a 205/60 R15 stands in for the smaller Escort tyre"}
-    size: {value: 165/80 R13, source: "estimate: P165/80 R13, the usual quoted base tyre of the first-generation US Escort (unconfirmed)"}
-    rolling_radius: {value: 0.288 m, source: "estimate: 165/80 R13 unloaded radius 0.2971 m (0.1651 m rim + 0.80 x 0.165 m = 0.1320 m sidewall) times 0.97 = 0.2882 m"}
+    file: {value: tyres/pac2002_chrono_sedan.tir, source: "CommonRoad's tyre with its load terms: Project Chrono data/vehicle/sedan/tire/Sedan_Pac02Tire.tir (BSD-3-Clause, commit 420fac5), the ADAMS handbook set of commonroad-vehicle-models 3.0.2 parameters_tire.yaml (BSD-3-Clause; Althoff & Wuersching, CommonRoad: Vehicle Models, 2020, Tab. 7), whose combined-slip terms it adds; MF 5.2 / PAC2002"}
+    size: {value: 165/80 R13, source: "estimate: P165/80 R13, the usual quoted base tyre of the first-generation US Escort (unconfirmed); the tyre file's size is unconfirmed (Chrono: '245/40 R 18'; its R0 0.344 m fits a 235/60 R16)"}
+    rolling_radius: {value: 0.288 m, source: "estimate: 165/80 R13 unloaded radius 0.2971 m (0.1651 m rim + 0.80 x 0.165 m = 0.1320 m sidewall) times 0.97 = 0.2882 m (CommonRoad uses R_w = 0.344 m, the tyre file's R0)"}
     wheel_inertia: {value: 1.7 kg m^2, source: "CommonRoad set 1 I_y_w = 1.7 kg m^2 (CommonRoad's note: internet-forum figure for a 235/65 R17, so likely high for a 13-inch steel wheel, where 0.7-1.0 kg m^2 would be usual)"}
-    inflation_pressure: {value: 2.0 bar, source: "property file NOMPRES (200 kPa), keeping the MF pressure terms at their reference point; the Escort placard value was not found"}
-    mu_nominal: {value: 1.0, source: "estimate: the property file's test surface is taken as dry asphalt, mu = 1"}
-    # LFZO = mean static wheel load / FNOMIN = (1225.9 kg x 9.81 / 4) / 4000 N = 3006 / 4000 = 0.75:
-    # the 205/60 R15 file (Fz0 4000 N) is rescaled to a smaller tyre rated for the Escort's wheel
-    # loads, so cornering stiffness and load sensitivity are read at the right normalised load.
-    # The same value on both axles (one tyre type); no other factor is changed.
-    scaling: {LFZO: 0.75}
+    inflation_pressure: {value: 2.0 bar, source: "estimate: not read by an MF 5.2 tyre (no pressure terms); 2.0 bar, a usual passenger-car pressure; the Escort placard value was not found"}
+    mu_nominal: {value: 1.0, source: "estimate: the tyre file (peak mu_x 1.1739, mu_y 1.0489 at F_z0', CommonRoad's p_dx1, p_dy1) is taken as measured on a dry road, mu = 1, as CommonRoad takes it"}
   rear: *tyre
 
 brakes:

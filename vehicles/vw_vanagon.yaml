@@ -47,22 +47,35 @@ steering:
   ratio: {value: 20.0, source: "estimate: rack and pinion of a van without power assistance, about 4 turns lock to lock; ratio not found"}
   ackermann: {value: 0.5, source: "estimate: partial Ackermann, usual for passenger vehicles"}
   max_steering_wheel_angle: {value: 720 deg, source: "estimate: same plant input limit as the other bundled vehicles (CommonRoad's own limit is +-1.023 rad at the road wheels, a model bound)"}
-  compliance_front: {value: 0.3 deg/kN, source: "estimate: long steering linkage of a forward-control van; passenger-car front compliance steer is usually 0.1-0.3 deg/kN, vans at the upper end"}
-  compliance_rear: {value: 0 deg/kN, source: "estimate: no rear compliance steer modelled for this axle"}
+  # Side-force compliance steer: none. No source gives it for this van, and CommonRoad's model
+  # has none: its K_lt (1.223e-5 m/N per tyre) is a LATERAL compliance of tyre, wheel and
+  # suspension (the contact patch moves sideways, shifting the wheel load's roll lever in
+  # vehicle_dynamics_mb), not a steer angle. Before the CommonRoad tyre the front had an
+  # unsourced estimate of 0.3 deg/kN (bench/commonroad_crosscheck.py rebuilds that variant).
+  compliance_front: {value: 0 deg/kN, source: "none: no source gives a compliance steer for this van; CommonRoad set 3 has none (its K_lt = 1.223e-5 m/N is a lateral compliance, not a steer angle)"}
+  compliance_rear: {value: 0 deg/kN, source: "none: no source gives a compliance steer for this van; CommonRoad set 3 has none"}
 
 tyres:
+  # CommonRoad's tyre (the ADAMS handbook tyre of its multi-body model) with its load terms:
+  # Project Chrono's copy of the same set (every coefficient CommonRoad gives is equal), plus
+  # CommonRoad's combined-slip terms; see the file's header. The file's own LFZO 0.81 is used
+  # (F_z0' = 3928.5 N; no override: no source gives another). At this van's mean static wheel
+  # load, 3627 N (1478.9 kg x 9.81 / 4), dfz = -0.077 and K_y = 18.06 F_z; CommonRoad's
+  # load-linear form has K_y = 21.92 F_z at every load.
+  # To select CommonRoad's load-linear form instead (as bench/commonroad_crosscheck.py does for
+  # its like-for-like rows): file tyres/pac2002_commonroad.tir with scaling {LFZO: 0.91, LSGKP:
+  # 1.098901, LSGAL: 1.098901} (relaxation lengths of the former stand-in at this van's loads).
+  # To select the former stand-in: file tyres/mf61_sample_205-60R15.tir (MF 6.1 sample,
+  # modelica-3rdparty/ExternData, BSD-2-Clause), inflation_pressure 2.0 bar (its NOMPRES),
+  # scaling {LFZO: 0.91} (mean static wheel load 3627 N / its FNOMIN 4000 N), and
+  # steering.compliance_front 0.3 deg/kN as it had.
   front: &tyre
-    file: {value: tyres/mf61_sample_205-60R15.tir, source: "MF 6.1 sample property file (modelica-3rdparty/ExternData, BSD-2-Clause; credited to the example tyre in Pacejka, Tire and Vehicle Dynamics); a 205/60 R15 passenger tyre stands in for the van's C (light-truck) tyre"}
-    size: {value: 185 R14 C, source: "estimate: 185 R14 C, the usual quoted Vanagon tyre size (unconfirmed)"}
-    rolling_radius: {value: 0.320 m, source: "estimate: 185 R14 C unloaded radius 0.3295 m (0.1778 m rim + 0.82 x 0.185 m = 0.1517 m sidewall, 82 % being the nominal aspect ratio of sizes without one) times 0.97 = 0.3196 m"}
+    file: {value: tyres/pac2002_chrono_sedan.tir, source: "CommonRoad's tyre with its load terms: Project Chrono data/vehicle/sedan/tire/Sedan_Pac02Tire.tir (BSD-3-Clause, commit 420fac5), the ADAMS handbook set of commonroad-vehicle-models 3.0.2 parameters_tire.yaml (BSD-3-Clause; Althoff & Wuersching, CommonRoad: Vehicle Models, 2020, Tab. 7), whose combined-slip terms it adds; MF 5.2 / PAC2002"}
+    size: {value: 185 R14 C, source: "estimate: 185 R14 C, the usual quoted Vanagon tyre size (unconfirmed); the tyre file's size is unconfirmed (Chrono: '245/40 R 18'; its R0 0.344 m fits a 235/60 R16)"}
+    rolling_radius: {value: 0.320 m, source: "estimate: 185 R14 C unloaded radius 0.3295 m (0.1778 m rim + 0.82 x 0.185 m = 0.1517 m sidewall, 82 % being the nominal aspect ratio of sizes without one) times 0.97 = 0.3196 m (CommonRoad uses R_w = 0.344 m, the tyre file's R0)"}
     wheel_inertia: {value: 1.7 kg m^2, source: "CommonRoad set 3 I_y_w = 1.7 kg m^2 (CommonRoad's note: internet-forum figure for a 235/65 R17; plausible to somewhat high for a 14-inch steel wheel with a C tyre)"}
-    inflation_pressure: {value: 2.0 bar, source: "property file NOMPRES (200 kPa), keeping the MF pressure terms at their reference point; the van's placard value (higher, C tyre) was not found"}
-    mu_nominal: {value: 1.0, source: "estimate: the property file's test surface is taken as dry asphalt, mu = 1"}
-    # LFZO = mean static wheel load / FNOMIN = (1478.9 kg x 9.81 / 4) / 4000 N = 3627 / 4000 = 0.91:
-    # the 205/60 R15 file (Fz0 4000 N) is rescaled so that cornering stiffness and load
-    # sensitivity are read at the van's normalised wheel load. The same value on both axles (one
-    # tyre type); no other factor is changed.
-    scaling: {LFZO: 0.91}
+    inflation_pressure: {value: 2.0 bar, source: "estimate: not read by an MF 5.2 tyre (no pressure terms); 2.0 bar kept from before; the van's placard value (higher, C tyre) was not found"}
+    mu_nominal: {value: 1.0, source: "estimate: the tyre file (peak mu_x 1.1739, mu_y 1.0489 at F_z0', CommonRoad's p_dx1, p_dy1) is taken as measured on a dry road, mu = 1, as CommonRoad takes it"}
   rear: *tyre
 
 brakes:

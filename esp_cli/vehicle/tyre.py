@@ -39,7 +39,10 @@ ellipse (F_x / D_x)^2 + (F_y / D_y)^2 <= 1 where it lies outside: MF 6.1's weigh
 functions are fitted at the test surface's friction, and with lambda_mu scaling alone
 (the slip stiffnesses do not scale) combined slip on mu = 0.3 would otherwise reach
 1.3 times the friction limit. Pure slip is touched only at the peak, by at most the
-vertical shift S_Vy (< 1 % of D_y for the bundled file).
+vertical shift S_Vy (< 1 % of D_y for the MF 6.1 sample file; 3.6 % on mu = 1 and 9.6 % on
+mu = 0.3 for the PAC2002 sedan file of the Escort and the Vanagon, whose PVY1 is 0.037: one
+tyre of an axle is then cut at D_y while its mirror peaks at D_y - S_Vy, so the axle reaches
+0.93-0.94 of its summed D_y, a known approximation of the ellipse centred at zero force).
 
 MF 5.2 / PAC2002 files (FITTYP 6 or 21, or PROPERTY_FILE_FORMAT 'PAC2002') are loaded into the
 same :class:`MFTyre` with the MF 6.1-only coefficients set so that MF 6.1 reduces to MF 5.2
