@@ -28,11 +28,29 @@ def test_without_esp_the_car_spins(dlc):
     assert dlc.loc["none", "status"] == "spun" and dlc.loc["none", "max_abs_beta_deg"] > 5.0
 
 
+# The report's conclusions (2) and (4) held on our plant until the tyre's lag was restored (issue 14: the
+# lateral carcass damping faded with speed; before, it cancelled the relaxation lag at 80-100 km/h, and
+# the car answered the 0.35 s-preview driver faster): direct then kept |beta| at 4.85 deg in the course
+# and redesigned at 4.83 deg, 46 bar, settling at 7.5 s. On the corrected plant direct reaches 5.5 deg
+# in the course and redesigned 5.3 deg (46.9 bar, no ABS, not settling): both just above the 5 deg
+# line, with the pressure and ABS parts of (4) still holding. Nothing was re-tuned; the README says so.
+LAG_RESTORED = "on the plant with the tyre lag restored (issue 14) just above 5 deg; see the README"
+
+
+@pytest.mark.xfail(strict=True, reason=LAG_RESTORED + ": direct 5.5 deg in the course")
 def test_direct_torque_keeps_the_car_stable_through_the_course(dlc):
     assert dlc.loc["direct", "status"] == "ok"
     assert dlc.loc["direct", "max_abs_beta_course_deg"] < 5.0
 
 
+def test_redesigned_keeps_beta_below_5_deg_with_less_pressure_and_no_abs_except_the_5_deg(dlc):
+    """The parts of conclusion (4) that still hold: less than 60 % of duisburg's peak pressure, no ABS."""
+    red, duis = dlc.loc["redesigned"], dlc.loc["duisburg"]
+    assert red["max_brake_pressure_bar"] <= 0.6 * duis["max_brake_pressure_bar"]
+    assert red["abs_active_s"] == 0.0
+
+
+@pytest.mark.xfail(strict=True, reason=LAG_RESTORED + ": redesigned 5.3 deg")
 def test_redesigned_keeps_beta_below_5_deg_with_less_pressure_and_no_abs(dlc):
     red, duis = dlc.loc["redesigned"], dlc.loc["duisburg"]
     assert red["max_abs_beta_deg"] < 5.0

@@ -92,13 +92,15 @@ def test_no_variant_is_worse_than_no_esp_on_low_mu(low_mu, car):
 # Where no ESP spins: the cases that do not hold, with the measured reason.
 NOT_RESCUED = {
     ("ISO 3888-2", car): "the course at 60 km/h on mu 0.5 is beyond friction: every variant and no ESP "
-    "leave it and end 'spun' (heading); max |beta| in the course with ESP 1.7-3.7 deg, without 9.5 (BMW), "
-    "2.4 (Escort), 12.1 deg (Vanagon)"
+    "leave it and end 'spun' (heading) but the Escort with direct; max |beta| in the course with ESP 1.3-4.1 deg, "
+    "without 24.3 (BMW), 2.6 (Escort), 18.8 deg (Vanagon)"
     for car in CARS
 } | {
-    ("Split-mu", "ford_escort"): "the brake variants can only add pressure to the driver's full pedal "
+    ("Split-mu", car): "the brake variants can only add pressure to the driver's full pedal "
     "(the contract takes the larger of driver and ESP pressure), so they cannot build the yaw moment "
-    "up slowly as a production unit does by holding the high side's pressure; identical to no ESP",
+    "up slowly as a production unit does by holding the high side's pressure; identical to no ESP "
+    "(the Escort spun so before issue 14; the BMW and the Vanagon since the tyre lag was restored)"
+    for car in CARS
 }
 
 
