@@ -41,11 +41,11 @@ load-linear 162.5 / 101.1 (K_y / F_z 17.9 at the front wheels' 3708 N, 20.2 at t
 2305 N: the heavier axle loses more), and 136.0 / 125.6 on the Vanagon, -19.4 % / -15.8 %
 against 168.8 / 149.2. The linear single-track model with these stiffnesses has an understeer
 gradient of 0.36 deg/g (Escort) and 0.14 deg/g (Vanagon) where the load-linear tyre has 0.00,
-so the step's steady yaw rate falls by 11.4 % / 4.6 %; measured, the bundled car is 13.6 % /
-7.1 % below ours like for like. The other 2.2 / 2.5 points are the lateral load transfer (a_y
+so the step's steady yaw rate falls by 11.4 % / 4.6 %; measured, the bundled car is 13.5 % /
+7.2 % below ours like for like. The other 2.1 / 2.6 points are the lateral load transfer (a_y
 about 3 m/s^2): with K_y degressive in F_z the outer wheel gains less stiffness than the inner
 one loses (CommonRoad's model transfers load too, but on its load-linear tyre that changes
-nothing). So the bundled cars are 6.4 % / 7.4 % below CommonRoad in the step and 7.0 % / 7.6 %
+nothing). So the bundled cars are 6.3 % / 7.6 % below CommonRoad in the step and 7.0 % / 7.7 %
 in the sine: a difference of tyre data, not of the models.
 
 Diagnostics of what remains different like for like, one thing changed at a time (copies of

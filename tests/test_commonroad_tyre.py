@@ -399,7 +399,7 @@ def test_the_bundled_cars_difference_is_the_tyres_load_dependence(crosscheck, na
     the MF 5.2 closed form 2 |K_y(F_z)| at CommonRoad's static wheel loads; the linear single-track
     model with them predicts most of the lower step yaw rate (-11.4 % Escort, -4.6 % Vanagon), and
     the lateral load transfer, which lowers a degressive axle stiffness, takes it a little further
-    (measured -13.6 %, -7.1 %), by less than 4 points."""
+    (measured -13.5 %, -7.2 %), by less than 4 points."""
     res = crosscheck.run_set(name, diagnostics=False)
     full, lin, theirs = res[crosscheck.BUNDLED], res[crosscheck.OURS], res[crosscheck.REFERENCE]
     wheel_loads = [c / (2.0 * abs(CR_TYRE.p_ky1)) for c in theirs["C"]]  # CommonRoad's, from init_mb's

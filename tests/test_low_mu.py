@@ -117,16 +117,15 @@ def test_where_no_esp_spins_redesigned_does_not(low_mu, request, maneuver, car):
     assert none.status != "spun" or redesigned.status != "spun"
 
 
-# Single sensor faults: the Escort fails the rule, the others hold it. (On its former stand-in tyre
-# with 0.25 deg/kN compliance steer the brake variants also ended 'spun' on ISO 3888-1 with
-# healthy sensors; on CommonRoad's load-linear tyre it held the rule; on the full set, its
-# bundled tyre since then, healthy sensors are 'ok' in every variant and these faults fail it.)
+# Single sensor faults: the Escort fails the rule, the others hold it (on its former stand-in tyre
+# with 0.25 deg/kN compliance steer it failed too; on the full PAC2002 set since issue 14 it fails
+# with the ten verdicts below, measured; not analysed further).
 ESCORT_FAULTS = (
-    "Ford Escort (pac2002_chrono_sedan.tir): an undetected stuck yaw-rate signal (0 % detected) makes "
-    "every variant spin on ISO 3888-1 at 100 km/h and on the low-mu lane change, where no ESP stays on "
-    "course (max |beta| 6.9 and 1.4 deg); on ISO 3888-1 'redesigned' also ends 'spun' with a yaw-rate "
-    "offset (detected), a drifting yaw rate or a stuck a_y, and 'improved' with an a_y offset; on the "
-    "low-mu lane change 'improved' reaches |beta| 4.2 deg with a drifting yaw rate (detected), none 1.4 deg"
+    "Ford Escort (pac2002_chrono_sedan.tir): on the low-mu lane change an undetected stuck yaw rate spins "
+    "every variant where no ESP stays on course (|beta| 1.4 deg), and improved reaches 4.6 deg with a "
+    "drifting yaw rate; on ISO 3888-1 (no ESP ok, 6.8 deg) redesigned ends 'spun' with an a_x offset, a "
+    "stuck rear-right wheel speed or a master-cylinder pressure stuck at 50 bar, improved with a 30 deg "
+    "steering offset, and reaches 14.8 deg with the stuck wheel speed"
 )
 
 
