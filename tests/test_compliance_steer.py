@@ -301,7 +301,7 @@ def test_a_side_force_compliance_that_would_chatter_is_refused_and_one_below_the
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     result = CliRunner().invoke(app, ["check", str(path)])
     assert result.exit_code == 2 and "steering.compliance_front" in result.output, result.output
-    assert "alternate from step to step above 18 km/h" in result.output, result.output
+    assert "alternate from step to step from 18 km/h" in result.output, result.output
     k = cornering_stiffness(plant.tyre_f, plant.p.fz_static_f)
     assert k == pytest.approx(53.7e3, rel=0.01)
     loop = min(plant.p.damping_f * MAX_SPEED_MPS, 0.1 * k)  # the faded damping's c_y v, restated
@@ -312,3 +312,22 @@ def test_a_side_force_compliance_that_would_chatter_is_refused_and_one_below_the
     over = _with(plant, compliance_f=3.0 / loop)  # what the check keeps out
     rec, _, _ = simulate(over, initial_state(over, 40.0), actuation_array(3000), DT, target_speed=40.0)
     assert np.abs(np.diff(rec[-200:, s.S_DELTA])).max() > 1e-2
+
+
+def test_a_compliance_that_would_chatter_on_the_low_speed_damping_is_refused(bmw, tmp_path):
+    """Below 2 m/s the low-speed damping adds to the carcass damping unfaded: 1e-4 rad/N (the schema's
+    largest) with low_speed_damping 30 000 N s/m gives e c v up to ~2.2 near 1.2 m/s, where the toe
+    swings by 0.7 rad from step to step (measured by a review, status ok); esp check refuses it."""
+    from typer.testing import CliRunner
+
+    path = _write(tmp_path, compliance_front="1e-4 rad/N")
+    data = yaml.safe_load(path.read_text())
+    data["tyres"]["front"]["low_speed_damping"] = {"value": "30000 N s/m", "source": "test"}
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    result = CliRunner().invoke(app, ["check", str(path)])
+    assert result.exit_code == 2 and "steering.compliance_front" in result.output, result.output
+    assert "below 2 m/s" in result.output, result.output
+    _, plant = bmw
+    soft = _with(plant, compliance_f=1e-4, low_damping_f=30000.0)
+    rec, _, _ = simulate(soft, initial_state(soft, 1.2), actuation_array(2000), DT, target_speed=1.2)
+    assert np.abs(np.diff(rec[-200:, s.S_DELTA])).max() > 0.1

@@ -43,7 +43,7 @@ def test_direct_torque_keeps_the_car_stable_through_the_course(dlc):
     assert dlc.loc["direct", "max_abs_beta_course_deg"] < 5.0
 
 
-def test_redesigned_keeps_beta_below_5_deg_with_less_pressure_and_no_abs_except_the_5_deg(dlc):
+def test_redesigned_needs_at_most_60_percent_of_duisburgs_pressure_and_no_abs(dlc):
     """The parts of conclusion (4) that still hold: less than 60 % of duisburg's peak pressure, no ABS."""
     red, duis = dlc.loc["redesigned"], dlc.loc["duisburg"]
     assert red["max_brake_pressure_bar"] <= 0.6 * duis["max_brake_pressure_bar"]

@@ -373,7 +373,10 @@ def _limit_time(truth: np.ndarray, share: float = 0.95) -> float:
 # 3.6 % of D_y (9.6 % on mu = 0.3); the plant's friction ellipse is centred at zero force, so one tyre
 # of an axle is cut at D_y while its mirror peaks at D_y - S_Vy and the axle's side force tops out at
 # 0.93-0.94 of its summed F_max, below this test's 0.95 "at its limit" (the Vanagon on mu = 0.6 gets
-# there and reads 0.060 from the tyres' potential). The plant's approximation, not the estimator's.
+# there and reads 0.060 from the tyres' potential). A second cause (a review's measurement): the
+# plant scales an MF 5.2 file's S_Vy by MF 6.1's lambda'_mu = 10 lambda / (1 + 9 lambda) where MF 5.2
+# uses lambda_mu (9.6 % of D_y on mu = 0.3 instead of 3.6 %); with lambda_mu every front axle reaches
+# 0.95. The plant's approximations, not the estimator's.
 FRICTION_LIMIT_FAILS = {
     ("ford_escort", 0.3): "the axle tops out at 0.93-0.94 of its summed F_max (S_Vy against the ellipse)",
     ("ford_escort", 0.6): "the axle tops out at 0.93-0.94 of its summed F_max (S_Vy against the ellipse)",

@@ -233,10 +233,13 @@ def linear_run(request):
     return request.param.stem, t, swa, rec, lin
 
 
-# Measured agreement at 80 km/h, 1 m/s^2 (plant against reference): yaw-rate T_R -2.2 .. -0.5 %,
-# overshoot +0.001 .. +0.003, a_y T_R -1.3 .. -0.9 %; the steady yaw rate 0.9-2.2 % below; T_P
-# (BMW) -5.1 ms. Tolerances about twice that, T_R 1.4 x (3 %: still far from the 3.6-5.3 % of
-# the undamped-in-speed carcass damping below). The Escort and Vanagon (CommonRoad's tyre with
+# Measured agreement at 80 km/h, 1 m/s^2 (plant against reference): yaw-rate T_R -2.3 .. -0.5 %,
+# overshoot +0.001 .. +0.003, a_y T_R -1.5 .. -0.9 %; the steady yaw rate 0.9-2.3 % below; T_P
+# (BMW) -5.1 ms. Tolerances 1.3-2 x that (T_R 3 %). With the damping at every speed (the plant
+# before issue 14) the BMW and the Escort are +4.6 / +4.7 % in T_R and fail; the Vanagon only
+# +2.6 % (inside 3 %, and its T_P is not compared): on the Vanagon this step test no longer tells
+# the two apart; the 1 Hz sine test below does (a review measured this with the fade switched off).
+# The Escort and Vanagon (CommonRoad's tyre with
 # its load terms, pac2002_chrono_sedan.tir; linear understeer gradient 0.36 / 0.14 deg/g) are
 # overdamped at 80 km/h: the reference overshoots 0.04 % / 0.0 % (the plant 0.11 / 0.07 %), so
 # its peak time is not defined (its maximum sits on the flat end of the record): T_P is

@@ -52,8 +52,8 @@ steering:
   # suspension (the contact patch moves sideways, shifting the wheel load's roll lever in
   # vehicle_dynamics_mb), not a steer angle. Before the CommonRoad tyre the front had an
   # unsourced estimate of 0.3 deg/kN (bench/commonroad_crosscheck.py rebuilds that variant).
-  compliance_front: {value: 0 deg/kN, source: "none: no source gives a compliance steer for this van; CommonRoad set 3 has none (its K_lt = 1.223e-5 m/N is a lateral compliance, not a steer angle)"}
-  compliance_rear: {value: 0 deg/kN, source: "none: no source gives a compliance steer for this van; CommonRoad set 3 has none"}
+  compliance_front: {value: 0 deg/kN, source: "estimate: 0, because no source gives a compliance steer for this van; CommonRoad set 3 has none (its K_lt = 1.223e-5 m/N is a lateral compliance, not a steer angle)"}
+  compliance_rear: {value: 0 deg/kN, source: "estimate: 0, because no source gives a compliance steer for this van; CommonRoad set 3 has none"}
 
 tyres:
   # CommonRoad's tyre (the ADAMS handbook tyre of its multi-body model) with its load terms:

@@ -12,7 +12,7 @@ from scipy.optimize import brentq
 from ..config.vehicle import Vehicle, tyre_path
 from . import signals as s
 from .aligning import load_aligning
-from .plant import DAMPING_LEAD, Plant, PlantParams
+from .plant import DAMPING_LEAD, SETTLE_SPEED, Plant, PlantParams
 from .powertrain import fixed_gears, fixed_table, initial_gear
 from .tyre import load_tyre, mf_forces, relaxation_lengths
 
@@ -243,18 +243,26 @@ def check_plant(plant: Plant, file: Path) -> None:
         # c_y v (delta_n - delta_{n-1}) reacts to the toe: a loop of gain e c_y v, which alternates
         # step by step above about 1 (measured on the BMW straight at 70 m/s: settled at 1.1, 0.08 rad
         # from step to step at 1.5). The lateral damping fades to c_y = DAMPING_LEAD K / v
-        # (plant.py), so the gain grows as e c v up to e DAMPING_LEAD K and stays there; bounded at
-        # 1 at the fastest maneuver speed the schema allows, with K at the static load.
+        # (plant.py), so the gain grows as e c v up to e DAMPING_LEAD K and stays there; below 2 m/s the
+        # low-speed damping adds to c unfaded. Bounded at 1 over every speed up to the fastest maneuver
+        # speed the schema allows, with K at the static load (a loaded wheel's K is higher: the bound is
+        # not a margin).
         damping = p.damping_f if axle == "front" else p.damping_r
-        loop = min(damping * MAX_SPEED_MPS, DAMPING_LEAD * k)  # c_y v at the fastest speed, N/rad
-        gain = abs(e) * loop
+        low = p.low_damping_f if axle == "front" else p.low_damping_r
+
+        # the damping's c v at each speed (N/rad): faded above, c_low added below SETTLE_SPEED
+        speeds = np.concatenate([np.linspace(1e-3, SETTLE_SPEED, 200), np.linspace(SETTLE_SPEED, MAX_SPEED_MPS, 681)])
+        extra = np.where(speeds < SETTLE_SPEED, low * 0.5 * (1.0 + np.cos(np.pi * speeds / SETTLE_SPEED)), 0.0)
+        loops = (np.minimum(damping, DAMPING_LEAD * k / speeds) + extra) * speeds
+        gain = abs(e) * float(loops.max())
         if gain >= 1.0:
+            onset = float(speeds[np.argmax(abs(e) * loops >= 1.0)])
             raise InputError(
                 file, f"steering.compliance_{axle}",
                 f"{e:.3g} rad/N with the tyre's carcass damping {damping:.4g} N s/m (faded to {DAMPING_LEAD:g} K / v "
-                f"at speed, K = {k:.4g} N/rad) gives e c v = {gain:.3g} at {MAX_SPEED_MPS * 3.6:.0f} km/h (>= 1): the "
-                f"compliance steer would alternate from step to step above {1.0 / (abs(e) * damping) * 3.6:.0f} km/h; "
-                f"at most {1.0 / loop:.3g} rad/N",
+                f"at speed, K = {k:.4g} N/rad; {low:.4g} N s/m more below {SETTLE_SPEED:g} m/s) gives a loop gain "
+                f"e c v up to {gain:.3g} (>= 1): the compliance steer would alternate from step to step from "
+                f"{onset * 3.6:.0f} km/h; at most {1.0 / float(loops.max()):.3g} rad/N",
             )  # fmt: skip
 
 

@@ -54,11 +54,11 @@ c u', bounded by the peak force: it damps the wheel-spin/tyre mode, lightly damp
 |V_cx| / sigma alone at low speed, and keeps a car at rest from rocking on its tyres
 (at rest it reduces to a damper c V_sx). With the relaxation the side force's response to
 the contact's lateral slip velocity is (C / V)(1 + s c sigma / C) / (1 + s sigma / V),
-V = |V_cx|: the damping's zero cancels the relaxation's pole at V = C / c (80-100 km/h on
+V = |V_cx|: the damping's zero cancels the relaxation's pole at V = C / c (80-120 km/h on
 the bundled cars at c = 2000 N s/m) and makes the tyre lead above it. So the lateral c fades
 with speed to c_eff = min(c, 0.1 C / V), C = D_y / alpha_lin the cornering stiffness at the
 wheel's load: the zero stays a decade faster than the pole, and the yaw response at 100 km/h
-and 1 Hz is the relaxation model's (tests/test_iso7401.py: within 1.1 % and 0.4 deg; with c
+and 1 Hz is the relaxation model's (tests/test_iso7401.py: within 2.1 % and 0.6 deg; with c
 at every speed the BMW was 7 % low in gain and 3 deg ahead in phase). The longitudinal c is not faded: the
 wheel-spin mode (11-17 Hz on the bundled cars) is damped by V / sigma_k alone only weakly at
 moderate speed, and the same fade would drop its damping ratio from about 0.7 to 0.32 at
@@ -539,7 +539,7 @@ def contact(body: Body, state, i, steer: Steer, fz, plant: Plant, mu_default, pa
     # the lateral carcass damping faded with speed to c <= DAMPING_LEAD K_y / |V_cx| (K_y = D_y /
     # alpha_lin, the cornering stiffness at this load): its zero c sigma_a / K_y then stays a decade
     # faster than the relaxation's pole sigma_a / |V_cx|, so the tyre lags at speed instead of
-    # leading (it led above K_y / c, 80-100 km/h on the bundled cars). Longitudinal: kept, see the
+    # leading (it led above K_y / c, 80-120 km/h on the bundled cars). Longitudinal: kept, see the
     # module doc (the wheel-spin mode needs it)
     damping_x = damping
     damping_y = damping
