@@ -114,12 +114,15 @@ def test_ctrl_c_while_the_step_loop_compiles_stops_within_2_s(tmp_path, terminal
 
 
 def test_the_progress_bar_counts_runs_fits_80_columns_and_ctrl_c_keeps_the_store(tmp_path, terminal):
-    """A suite of one lane change and one sine-with-dwell series (about 40 runs) on two processes:
+    """A suite of one lane change and one sine-with-dwell series on three cars (about 130 runs) on two processes:
     every line fits 80 columns, the bar counts runs; a second start interrupted while the runs run
     exits 130 within 2 s with every stored run whole, and a third finishes the rest."""
     prepare_step_loop(plan(resolve_maneuver("iso3888_1_100kmh"), None, ["direct"]))  # the cache the child loads
     suite = tmp_path / "suite.yaml"
-    suite.write_text(yaml.safe_dump({"name": "terminal", "vehicles": ["bmw_530i_e60"], "variants": ["direct"],
+    # three cars: about 130 runs, so that the suite is still running when Ctrl-C arrives (with the BMW
+    # alone, 43 runs, it once finished in 2 s, before the interrupt, on a quiet machine)
+    cars = ["bmw_530i_e60", "ford_escort", "vw_vanagon"]
+    suite.write_text(yaml.safe_dump({"name": "terminal", "vehicles": cars, "variants": ["direct"],
                                      "maneuvers": ["iso3888_1_100kmh", "swd_fmvss126"]}))  # fmt: skip
     args = ["run", "suite.yaml", "--store", "store", "--jobs", "2"]  # short paths: every line can fit
     t = terminal(args, tmp_path)

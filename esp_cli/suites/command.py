@@ -100,8 +100,12 @@ def kpi_summary(rows: list[dict], width: int = 100) -> list[str]:
     head = ["maneuver", "vehicle", "variant", "ok/spun/fail", "|β|max°", "p_max", "SWD"]
     widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(head)]
     spare = width - 1 - (sum(widths) + 2 * (len(widths) - 1))
-    if spare < 0:  # the maneuver's name gives way first, down to 20 characters
-        widths[0] = max(20, widths[0] + spare)
+    if spare < 0:  # the maneuver's name gives way first, down to 20 characters, then the vehicle's, to 10
+        cut = min(-spare, widths[0] - 20)
+        widths[0] -= max(cut, 0)
+        spare += max(cut, 0)
+    if spare < 0:
+        widths[1] = max(10, widths[1] + spare)
     fit = [[_shorten(c, w) for c, w in zip(b, widths, strict=True)] for b in body]
     lines = ["", "  ".join(h.ljust(w) for h, w in zip(head, widths, strict=True))]
     lines += ["  ".join(c.ljust(w) for c, w in zip(b, widths, strict=True)).rstrip() for b in fit]
