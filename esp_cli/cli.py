@@ -306,6 +306,14 @@ def run(
             help="Run the suite on this Dask scheduler instead; needs the dask extra (pip install '.[dask]').",
         ),
     ] = None,
+    esp_params: Annotated[
+        Path | None,
+        typer.Option(
+            "--esp-params",
+            metavar="FILE",
+            help="An esp: mapping (esp tune's output) over the vehicle's esp section, for every ESP variant.",
+        ),
+    ] = None,
 ) -> None:
     """Run a maneuver or a suite into the results store and print a KPI table."""
     from .bundled import resolve_vehicle
@@ -328,7 +336,14 @@ def run(
         if kpi not in ("summary", "full"):
             raise InputError("--kpi", None, f"{kpi!r} is neither 'summary' nor 'full'")
         width = shutil.get_terminal_size((100, 24)).columns
-        for line in run_target(path, vehicle, esp, store, force, jobs or default_jobs(), show, scheduler, kpi, width):
+        overrides = ()
+        if esp_params is not None:
+            from .tune import read_esp_params
+
+            overrides = read_esp_params(esp_params)
+        for line in run_target(
+            path, vehicle, esp, store, force, jobs or default_jobs(), show, scheduler, kpi, width, overrides, esp_params
+        ):
             typer.echo(line)
     except KeyboardInterrupt:
         typer.echo("\ninterrupted: the runs written so far are whole; run again to finish the rest", err=True)
@@ -375,6 +390,48 @@ def _number_list(text: str, option: str) -> list[float]:
         return [float(part) for part in text.split(",") if part.strip()]
     except ValueError:
         raise InputError(option, None, f"{text!r} is not a comma-separated list of numbers") from None
+
+
+@app.command()
+def tune(
+    vehicle: Annotated[str, typer.Argument(metavar="VEHICLE", help="Vehicle file or bundled name.")],
+    suite: Annotated[str, typer.Option("--suite", metavar="TRAIN", help="Training suite (YAML or bundled name).")],
+    validate_suite: Annotated[
+        str, typer.Option("--validate", metavar="SUITE", help="Validation suite: its KPIs before and after.")
+    ],
+    out: Annotated[
+        Path | None, typer.Option(metavar="FILE", help="The tuned esp section (default: VEHICLE_tuned_esp.yaml).")
+    ] = None,
+    spec: Annotated[
+        Path | None, typer.Option(metavar="FILE", help="Tuning spec: parameters' bounds, objective weights.")
+    ] = None,
+    seed: Annotated[int, typer.Option(metavar="N", help="Seed of the search (same seed, same result).")] = 0,
+    budget: Annotated[int, typer.Option(metavar="N", help="Most candidates evaluated.", min=5)] = 60,
+    jobs: Annotated[
+        int | None, typer.Option(metavar="N", help="Worker processes (default: all cores; 1: serial).", min=1)
+    ] = None,
+    store: Annotated[
+        Path | None, typer.Option(metavar="DIR", help="Store of the candidates' runs (default: OUT's name .store).")
+    ] = None,
+) -> None:
+    """Tune the ESP's parameters on a training suite (differential evolution), write them as an
+    esp section, and print the validation suite's KPIs before and after."""
+    try:
+        from .suites.backends import default_jobs
+        from .tune import tune as run_tuning
+
+        def say(message: str) -> None:
+            if sys.stderr.isatty():
+                typer.echo(message, err=True)
+
+        result = run_tuning(
+            vehicle, suite, validate_suite, out=out, spec=spec, seed=seed, budget=budget,
+            jobs=jobs or default_jobs(), store=store, progress=say,
+        )  # fmt: skip
+        for line in result.lines:
+            typer.echo(line)
+    except (InputError, OSError) as exc:
+        _fail(exc)
 
 
 @app.command()

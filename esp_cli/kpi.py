@@ -150,7 +150,9 @@ def _point_key(row: Mapping[str, Any]) -> str | None:
     sample = row.get("sample")
     sample = None if sample is None or _missing(sample) else int(sample)
     car = [config.get("vehicle"), (config.get("monte_carlo") or {}).get("vehicle")]
-    parts = [str(row.get("vehicle_file")), car, sample, maneuver, row.get("direction"), amplitude]
+    direction = row.get("direction")  # NaN in a row read back from the store, None in a fresh one
+    direction = None if direction is None or _missing(direction) else direction
+    parts = [str(row.get("vehicle_file")), car, sample, maneuver, direction, amplitude]
     return json.dumps(parts, sort_keys=True, default=str)
 
 

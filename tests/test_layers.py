@@ -29,7 +29,8 @@ LAYERS: list[tuple[str, ...]] = [
     # 4: maneuver types (setup, orchestration, metrics, KPI columns) and their registry
     ("esp_cli.maneuvers.setup", "esp_cli.maneuvers.registry", "esp_cli.maneuvers.types"),
     # 5: suites: planning, run ids, execution, back ends
-    ("esp_cli.suites", "esp_cli.replay", "esp_cli.export", "esp_cli.schema", "esp_cli.fmu"),
+    # (esp_cli.tune: the ESP's parameters searched over a suite's runs)
+    ("esp_cli.suites", "esp_cli.replay", "esp_cli.export", "esp_cli.schema", "esp_cli.fmu", "esp_cli.tune"),
     # 6: the report
     ("esp_cli.reporting",),
     # 7: the user's doors

@@ -207,6 +207,8 @@ def run_suite(
     jobs: int = 1,
     progress=None,
     scheduler: str | None = None,
+    esp_overrides: tuple = (),
+    overrides_file: Path | None = None,
 ) -> list[tuple[dict, bool]]:
     """Plan ``target`` and execute it into ``store_dir``: every run's row, with whether it was
     already stored, in plan order.
@@ -214,17 +216,52 @@ def run_suite(
     ``jobs > 1`` runs the specifications in that many processes, ``scheduler`` (a Dask
     scheduler address) on a cluster; each run is written atomically by whoever ran it, so
     the store is the same as a serial run's (same run ids, same metrics). ``progress`` is
-    a text stream for the progress bar, or None.
+    a text stream for the progress bar, or None. ``esp_overrides`` ((name, value), ...) set
+    fields of every ESP run's esp section (``esp run --esp-params``: :func:`esp_cli.tune.read_esp_params`;
+    ``overrides_file`` names where they come from, for the messages); they are part of the run ids.
 
     One writer at a time: the store's lock (:func:`esp_cli.store.writer_lock`, ``<store>/.lock``)
     is held from the clean-up of temporaries to the last write; a second suite on the same
     store waits for it up to ``ESP_STORE_LOCK_WAIT`` seconds (10 by default, saying so on
     ``progress``), then fails with an InputError naming the holder.
     """
+    specs = [_absolute(spec) for spec in plan(target, vehicle, variant)]
+    if esp_overrides:
+        specs = [with_esp_overrides(spec, esp_overrides, overrides_file or target) for spec in specs]
+    blocks = run_specs(specs, store_dir, force, jobs, progress, scheduler)
+    return [pair for block in blocks for pair in block]
+
+
+def with_esp_overrides(spec: RunSpec, overrides: tuple, where: Path) -> RunSpec:
+    """``spec`` with ``overrides`` added to its esp overrides (an ESP variant's; ``none`` has no
+    controller), checked by the esp section's schema; a field the suite's grid sets already is
+    refused (which of the two would hold is not for the tool to guess)."""
+    if spec.variant == "none" or not overrides:
+        return spec
+    from .plan import _check_esp
+
+    swept = {name for name, _ in spec.esp_overrides} & {name for name, _ in overrides}
+    if swept:
+        raise InputError(where, f"esp.{sorted(swept)[0]}", "is swept by the suite as well; keep one")
+    combined = spec.esp_overrides + tuple(overrides)
+    _check_esp(Path(where), Path(spec.vehicle_file), combined)
+    return replace(spec, esp_overrides=combined)
+
+
+def run_specs(
+    specs: list[RunSpec],
+    store_dir: Path,
+    force: bool,
+    jobs: int = 1,
+    progress=None,
+    scheduler: str | None = None,
+) -> list[list[tuple[dict, bool]]]:
+    """Execute planned specifications into ``store_dir`` (:func:`run_suite`'s work after planning):
+    each specification's rows, with whether each was already stored, in the order given."""
     if store_dir.exists() and not store_dir.is_dir():
         raise InputError(store_dir, "--store", "exists and is not a folder")
     store_dir = store_dir.resolve()
-    specs = [_absolute(spec) for spec in plan(target, vehicle, variant)]
+    specs = [_absolute(spec) for spec in specs]
 
     def waiting(message: str) -> None:
         if progress is not None:
@@ -255,7 +292,7 @@ def run_suite(
             for k, block in outcomes.items():  # every run returned is stored whole (written or checked)
                 index.learn([row["run_id"] for row, _ in block], keys[k], getattr(block, "entries", None))
         index.save()
-    return [pair for k in range(len(specs)) for pair in outcomes.get(k) or [(row, True) for row in found.get(k, [])]]
+    return [list(outcomes.get(k) or [(row, True) for row in found.get(k, [])]) for k in range(len(specs))]
 
 
 def run_target(
@@ -269,10 +306,14 @@ def run_target(
     scheduler: str | None = None,
     kpi: str = "full",
     width: int = 100,
+    esp_overrides: tuple = (),
+    overrides_file: Path | None = None,
 ) -> list[str]:
     """``esp run``: :func:`run_suite`, then the KPI lines: every run's (``kpi="full"``) or one line
     per maneuver, vehicle and variant fitted to ``width`` (``"summary"``), and the next step."""
-    pairs = run_suite(target, vehicle, variant, store_dir, force, jobs, progress, scheduler)
+    pairs = run_suite(
+        target, vehicle, variant, store_dir, force, jobs, progress, scheduler, esp_overrides, overrides_file
+    )
     rows = [row for row, _ in pairs]
     skipped = sum(flag for _, flag in pairs)
     failures = sum(row["status"] in ("failed", "diverged") for row in rows)

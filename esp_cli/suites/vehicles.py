@@ -103,8 +103,14 @@ def without_esp(print_: dict) -> dict:
 def esp_section(esp, overrides: tuple):
     """The vehicle file's ``esp`` section with a suite's overrides: top-level fields set as given
     (the named grids, a ``grid:`` path such as ``esp.k_r``; the plan validates them), dotted ones
-    below it (``estimator.mu_default``) set and validated by the schema."""
+    below it (``estimator.mu_default``) set and validated by the schema; ``weights`` as a tuple of
+    (speed, beta_tol, r_tol, torque_budget) nodes in SI (a tuning's schedule, :mod:`esp_cli.tune`)."""
     named = {k: v for k, v in overrides if "." not in k}
+    if isinstance(named.get("weights"), tuple):  # esp tune's schedule: ((speed, beta_tol, r_tol, torque_budget), ...)
+        from ..config.vehicle import WeightNode
+
+        keys = ("speed", "beta_tol", "r_tol", "torque_budget")
+        named["weights"] = [WeightNode(**dict(zip(keys, node, strict=True))) for node in named["weights"]]
     paths = [(k, "absolute", float(v)) for k, v in overrides if "." in k]
     e = esp.model_copy(update=named)
     return sampling.apply(e, paths)[0] if paths else e
