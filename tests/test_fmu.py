@@ -23,6 +23,7 @@ import zipfile
 
 import numpy as np
 import pytest
+from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 from typer.testing import CliRunner
 
@@ -120,6 +121,61 @@ def test_a_one_sample_delay_in_the_coupling_misses_the_tolerance(fmus):
     late = couple(plant_fmu, esp_fmu("redesigned", "ideal"), setup, driver, mu, seed, delay=1)
     diff = compare(late, every, records, controls)
     assert diff["trajectory"] > 1e3 * TOL and diff["pressures"] > 1e3 * TOL, diff
+
+
+def _open_loop(fmu, inputs: np.ndarray, jacobi: bool) -> tuple[list[str], np.ndarray]:
+    """The ESP FMU alone on a given input row per sample instant, by an FMI master in the
+    Gauss-Seidel order (set the inputs, read the outputs, step) or the Jacobi order (read every
+    output, then set the inputs, then step): the outputs read at each instant, one row each."""
+    esp = Slave(fmu)
+    try:
+        names, outs = esp.names("input"), esp.names("output")
+        in_refs, out_refs = esp.refs(names), esp.refs(outs)
+        u, y = esp.buffer(len(names)), esp.buffer(len(outs))
+        ts = float(esp.variables["esp.sample_time"].start)
+        esp.step(0.0, ts)
+        rows = []
+        for j, row in enumerate(inputs, start=1):
+            u[:] = row
+            if jacobi:
+                rows.append(list(esp.get(out_refs, y)))
+                esp.set(in_refs, u)
+            else:
+                esp.set(in_refs, u)
+                rows.append(list(esp.get(out_refs, y)))
+            esp.step(j * ts, ts)
+    finally:
+        esp.close()
+    return outs, np.array(rows)
+
+
+def test_a_jacobi_master_gets_exactly_one_sample_of_delay(fmus):
+    """The in-process run's sensor records at its sample instants fed to the ESP FMU open loop:
+    in the Gauss-Seidel order the outputs at instant j are the in-process controller's sample j,
+    in the Jacobi order they are its sample j - 1 (the pure one-sample delay the docs state), and
+    no request at the first instant. Before the fix, a read at a new instant re-sampled the
+    previous inputs from the state that had already used them: the requests were neither the
+    delayed nor the current ones (measured: torque_limit off by 1e6 N m on 478 samples; this test
+    failed on the requests line)."""
+    _, esp_fmu = fmus
+    fmu = esp_fmu("redesigned", "ideal")
+    _, _, _, _, every, records, controls = in_process("redesigned", "ideal")
+    n = records.shape[0] // every
+    instants = np.arange(1, n + 1) * every - 1  # plant step after which sample j is taken
+    names = [v.name for v in read_model_description(str(fmu)).modelVariables if v.causality == "input"]
+    cols = [contract.SENSOR_NAMES.index(v.removeprefix("sensor.")) for v in names]
+    inputs = records[instants][:, cols]
+    outs, gs = _open_loop(fmu, inputs, jacobi=False)
+    _, jac = _open_loop(fmu, inputs, jacobi=True)
+    ctl = [outs.index(name) for name in ("yaw_rate_des", "beta_des", "m_control", "esp_active")]
+    reference = controls[instants][:, [CONTROL_OUT[outs[i]] for i in ctl]]
+    assert np.max(np.abs(gs[:, ctl] - reference)) < 1e-9  # Gauss-Seidel: the in-process samples
+    assert np.max(np.abs(jac[1:, ctl] - reference[:-1])) < 1e-9  # Jacobi: the same, one sample late
+    assert np.array_equal(jac[1:], gs[:-1], equal_nan=True)  # every output, the requests too, exactly
+    first = dict(zip(outs, jac[0], strict=True))
+    assert first["torque_limit"] == contract.NO_TORQUE_LIMIT_NM and first["p_esp_fl"] == 0.0
+    assert first["esp_active"] == 0.0 and np.isnan(first["m_control"])  # no sample yet: NaN, as in-process
+    assert np.max(gs[:, outs.index("p_esp_fl")]) > 20.0  # the ESP braked: a run worth comparing
 
 
 def test_a_tuned_parameter_acts_as_the_vehicle_files_figure(fmus):

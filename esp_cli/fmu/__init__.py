@@ -24,13 +24,17 @@ Timing (the in-process loop's, :func:`esp_cli.simulate.run_loop`, exactly):
 * the ESP's communication step must be its sample time ``esp.sample_time`` (any other is refused).
   Its outputs depend directly on its inputs (FMI direct feedthrough): at a communication point
   ``t0 + k T_s`` (k >= 1) the sample is computed from the inputs set there, when the outputs are
-  first read or at ``doStep``, and its requests hold over ``[t, t + T_s)``; inputs set again at the
-  same point recompute it from the same controller state. There is no sample at ``t0``: the
-  controller's first sample reads the record of the plant's first ``T_s`` (as in-process), and its
-  outputs before are "no request".
+  first read after they were set, or at ``doStep`` (from the inputs held then, if none were set or
+  read), and its requests hold over ``[t, t + T_s)``; inputs set again at the same point recompute
+  it from the same controller state. Outputs read at a point before any input is set there are
+  the previous sample's, held. There is no sample at ``t0``: the controller's first sample reads
+  the record of the plant's first ``T_s`` (as in-process); before it the outputs are "no request"
+  (pressures 0, no torque limit, not active) and the controller's record (yaw_rate_des, beta_des,
+  m_control, v_ref, beta_est, mu_est) is NaN, as in-process.
 * a master that reads the ESP's outputs after setting its inputs at the same point (the ESP
-  before the plant, Gauss-Seidel) reproduces the in-process loop; one that sets the inputs after
-  reading all outputs (Jacobi) adds one sample of delay.
+  before the plant, Gauss-Seidel) reproduces the in-process loop; one that reads all outputs,
+  then sets the inputs, then steps (Jacobi) gets exactly one sample of delay: the outputs at
+  point k are the sample of the inputs of point k - 1 (tests/test_fmu.py checks both).
 
 Refusals (a step that is not the sample time, a fixed parameter set after initialisation, a
 parameter the vehicle schema refuses, a diverged plant) are logged as ``fmi2Error`` naming what and

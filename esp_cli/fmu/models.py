@@ -293,7 +293,10 @@ class EspModel:
         self.work = new_work()
         self.act = np.zeros(rec.N_ACT)
         self.act[rec.TORQUE_LIMIT] = LIMIT_OFF
-        self.out = np.zeros(rec.N_CTRL_OUT)
+        # the controller's record before its first sample: NaN (no ESP yet), as in-process, except
+        # the flags, which are 0 (not active, no fault)
+        self.out = np.full(rec.N_CTRL_OUT, np.nan)
+        self.out[[rec.O_ACTIVE, rec.O_FAULT]] = 0.0
         # the sample's scratch: the state it starts from is copied in, so a sample can be redone
         self._next = (self.state.copy(), self.est_state.copy(), self.view.copy())
         # the record the controller must not read with estimated signals: NaN shows any such read

@@ -276,8 +276,10 @@ class EspSlave(_Base):
         self.inputs_changed = False
 
     def refresh(self) -> None:
-        stale = not self.sampled or self.inputs_changed or self.params_changed
-        if self.initialized and self.failure is None and self.k > 0 and stale:
+        """A read samples only when inputs or parameters were set since the last sample or commit:
+        outputs read at a point before its inputs are set (a Jacobi master) are the previous
+        sample's, held; never a sample of the previous inputs from the state they already moved."""
+        if self.initialized and self.failure is None and self.k > 0 and (self.inputs_changed or self.params_changed):
             self._sample()
 
     def advance(self, current_time: float, step_size: float) -> None:
@@ -287,11 +289,13 @@ class EspSlave(_Base):
                 f"{self.sample_time * 1e3:g} ms (esp.sample_time): the controller samples once per step, so step "
                 "this FMU at exactly its sample time"
             )
-        self.refresh()
+        if self.k > 0 and (not self.sampled or self.inputs_changed or self.params_changed):
+            self._sample()  # this point's sample, from the inputs held now (set here or before)
         if self.sampled:
             self.model.commit()
         self.k += 1
         self.sampled = False
+        self.inputs_changed = False  # inputs set before this step belong to the sample just committed
 
 
 class PlantSlave(_Base):
