@@ -25,9 +25,14 @@ stepped at its sample time (esp.sample_time). The plant FMU's inputs are the act
 (steering-wheel angle, pedals, the ESP's requests), its outputs the sensor record, the car's
 measured record and the pose; it steps in whole plant steps of 1 ms.
 
-The FMU carries the vehicle file, its tyre files and the desired-value table, and runs in a Python
-with esp-cli installed (pythonfmu FMUs call back into Python; on Linux a non-Python host needs
-LD_PRELOAD=libpython3.X.so). Building needs pythonfmu: pip install 'esp-cli[fmu]'.
+The FMU carries the vehicle file, its tyre files and the desired-value table (redesigned: a car
+without one gets one calibrated first, about 10 s with numba's cache warm, written beside its
+vehicle file as esp run does), and runs in a Python with esp-cli installed (pythonfmu FMUs call
+back into Python; on Linux a non-Python host needs LD_PRELOAD=libpython3.X.so). A refused
+request (a step that is not the sample time, a parameter value the vehicle schema refuses) ends
+the simulation: doStep returns fmi2Discard, and the reason is logged (category logStatusError),
+so turn the FMU's logging on to read it (fmpy: debug_logging=True). Building needs pythonfmu:
+pip install 'esp-cli[fmu]'.
 Exit codes: 0 written, 2 bad input."""
 
 
@@ -62,7 +67,7 @@ def register(app: typer.Typer) -> None:
             if plant:
                 path, config = export_plant(vehicle, out)
             else:
-                path, config = export_esp(vehicle, variant, out, signals)
+                path, config = export_esp(vehicle, variant, out, signals, say=lambda line: typer.echo(line, err=True))
         except (InputError, OSError) as exc:
             _fail(exc)
             return

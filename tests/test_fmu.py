@@ -123,11 +123,11 @@ def test_a_one_sample_delay_in_the_coupling_misses_the_tolerance(fmus):
     assert diff["trajectory"] > 1e3 * TOL and diff["pressures"] > 1e3 * TOL, diff
 
 
-def _open_loop(fmu, inputs: np.ndarray, jacobi: bool) -> tuple[list[str], np.ndarray]:
+def _open_loop(fmu, inputs: np.ndarray, jacobi: bool, start: dict | None = None) -> tuple[list[str], np.ndarray]:
     """The ESP FMU alone on a given input row per sample instant, by an FMI master in the
     Gauss-Seidel order (set the inputs, read the outputs, step) or the Jacobi order (read every
     output, then set the inputs, then step): the outputs read at each instant, one row each."""
-    esp = Slave(fmu)
+    esp = Slave(fmu, start)
     try:
         names, outs = esp.names("input"), esp.names("output")
         in_refs, out_refs = esp.refs(names), esp.refs(outs)
@@ -176,6 +176,38 @@ def test_a_jacobi_master_gets_exactly_one_sample_of_delay(fmus):
     assert first["torque_limit"] == contract.NO_TORQUE_LIMIT_NM and first["p_esp_fl"] == 0.0
     assert first["esp_active"] == 0.0 and np.isnan(first["m_control"])  # no sample yet: NaN, as in-process
     assert np.max(gs[:, outs.index("p_esp_fl")]) > 20.0  # the ESP braked: a run worth comparing
+
+
+def _sample_inputs(fmu, variant: str):
+    """The in-process lane change's sensor records at its sample instants, in the FMU's input order."""
+    _, _, _, _, every, records, _ = in_process(variant, "ideal")
+    names = [v.name for v in read_model_description(str(fmu)).modelVariables if v.causality == "input"]
+    instants = np.arange(1, records.shape[0] // every + 1) * every - 1
+    return records[instants][:, [contract.SENSOR_NAMES.index(v.removeprefix("sensor.")) for v in names]]
+
+
+def test_a_parameter_described_as_without_effect_changes_nothing(fmus):
+    """The redesigned ESP's figures its descriptions call "no effect in this FMU" (the curve
+    detections' dead bands, the single-track v_ch), set far from the file's, leave every output of
+    the lane change's samples as it was; a figure with an effect (p_max) changes them."""
+    _, esp_fmu = fmus
+    fmu = esp_fmu("redesigned", "ideal")
+    described = {v["name"]: v["description"] for v in _variables_list(fmu)}
+    dead = [n for n, d in described.items() if "no effect in this FMU" in d]
+    assert {"esp.deadband_swa", "esp.deadband_ay", "esp.characteristic_speed"} <= set(dead)
+    assert "esp.secondary_effect" not in dead and "esp.p_max" not in dead
+    inputs = _sample_inputs(fmu, "redesigned")
+    _, base = _open_loop(fmu, inputs, jacobi=False)
+    far = {"esp.deadband_swa": 0.5, "esp.deadband_ay": 5.0, "esp.characteristic_speed": 10.0}
+    _, moved = _open_loop(fmu, inputs, jacobi=False, start=far)
+    assert np.array_equal(moved, base, equal_nan=True)
+    _, bitten = _open_loop(fmu, inputs, jacobi=False, start={"esp.p_max": 25.0})
+    assert np.nanmax(np.abs(bitten - base)) > 1.0
+
+
+def _variables_list(fmu) -> list[dict]:
+    root = ET.fromstring(zipfile.ZipFile(fmu).read("modelDescription.xml"))
+    return [dict(sv.attrib) for sv in root.iter("ScalarVariable")]
 
 
 def test_a_tuned_parameter_acts_as_the_vehicle_files_figure(fmus):
@@ -298,6 +330,8 @@ def test_a_step_that_is_not_the_sample_time_is_refused_with_its_reason(fmus):
     _refused(esp, None, lambda f: f.step(0.0, 0.001), r"communication step 1 ms is not the ESP's sample time 5 ms")
     _refused(plant_fmu, {"v0": 10.0}, lambda f: f.step(0.0, 0.0015), r"1\.5 ms is not a whole number of plant steps")
     _refused(plant_fmu, {"v0": 10.0}, lambda f: f.set_value("v0", 5.0), r"v0 is a fixed parameter: set it before")
+    with pytest.raises(FmuCallError, match=r"sensor_seed: -1 is negative: it seeds numpy's random generator"):
+        Slave(plant_fmu, {"sensor_seed": -1})
     plant = Slave(plant_fmu, {"v0": 10.0})
     try:
         plant.step(0.0, 0.005)  # five plant steps at once
@@ -305,12 +339,19 @@ def test_a_step_that_is_not_the_sample_time_is_refused_with_its_reason(fmus):
         assert abs(pose[0] - 0.05) < 1e-3 and abs(pose[1] - 0.004) < 1e-12
     finally:
         plant.close()
+    late = Slave(plant_fmu, {"v0": 10.0}, t0=10.0)  # setupExperiment's start time is the plant's
+    try:
+        late.step(10.0, 0.01)
+        t_sensor, t_measured = late.get(late.refs(["sensor.t", "measured.t"]), late.buffer(2))
+        assert abs(t_sensor - 10.009) < 1e-9 and abs(t_measured - 10.009) < 1e-9  # the last 1 ms step's start
+    finally:
+        late.close()
 
 
 def test_a_parameter_the_schema_refuses_is_refused_naming_it(fmus):
     _, esp_fmu = fmus
-    with pytest.raises(FmuCallError, match=r"esp\.k_r: Input should be less than or equal to 1"):
-        Slave(esp_fmu("redesigned", "ideal"), {"esp.k_r": 1.5})
+    with pytest.raises(FmuCallError, match=r"esp\.k_r: Input should be less than or equal to 1 \(set through FMI\)$"):
+        Slave(esp_fmu("redesigned", "ideal"), {"esp.k_r": 1.5})  # no line of the FMU's copy of the file
     with pytest.raises(FmuCallError, match=r"esp\.p_max exceeds brakes\.max_pressure"):
         Slave(esp_fmu("redesigned", "ideal"), {"esp.p_max": 1000.0})
     with pytest.raises(FmuCallError, match=r"esp\.sample_time: 2\.5 ms is not a multiple of the plant step 1 ms"):
@@ -362,6 +403,37 @@ def test_the_command_writes_an_fmu(tmp_path):
     assert "ESP of BMW 530i (E60), variant direct, estimated signals" in result.output
     assert "runs in a Python with esp-cli installed" in result.output
     assert validate_fmu(str(tmp_path / "e.fmu")) == []
+
+
+def test_a_redesigned_export_without_a_table_says_it_calibrates_one(tmp_path, monkeypatch):
+    """The desired-value table a redesigned FMU needs is calibrated when the car has none, and
+    written beside its vehicle file: the command says so, where, and about how long. (The
+    calibration itself is esp calibrate's, tested there: here it copies the bundled table of the
+    same file, which a calibration of it would give, so that the test takes seconds.)"""
+    import esp_cli.calibration
+
+    source = bundled_dir("vehicles")
+    calibrated = []
+
+    def calibrate(vehicle_file, path):
+        calibrated.append(path)
+        shutil.copyfile(source / "bmw_530i_e60.table.parquet", path)
+
+    monkeypatch.setattr(esp_cli.calibration, "calibrate", calibrate)
+    (tmp_path / "tyres").mkdir()
+    for name in ("bmw_530i_e60.yaml", "tyres/mf61_sample_205-60R15.tir"):
+        shutil.copyfile(source / name, tmp_path / name)
+    out = tmp_path / "e.fmu"
+    result = CliRunner().invoke(
+        app, ["export-fmu", str(tmp_path / "bmw_530i_e60.yaml"), "--variant", "redesigned", "--out", str(out)]
+    )
+    assert result.exit_code == 0, result.output
+    table = tmp_path / "bmw_530i_e60.table.parquet"
+    assert calibrated == [table] and out.exists()
+    assert (
+        "no desired-value table for BMW 530i (E60): calibrating one (about 11 s, longer while numba first "
+        f"compiles), written to {table}" in result.output.replace("\n", " ")
+    )
 
 
 def test_esp_help_imports_neither_pythonfmu_nor_fmpy_nor_numba():

@@ -37,10 +37,13 @@ Timing (the in-process loop's, :func:`esp_cli.simulate.run_loop`, exactly):
   point k are the sample of the inputs of point k - 1 (tests/test_fmu.py checks both).
 
 Refusals (a step that is not the sample time, a fixed parameter set after initialisation, a
-parameter the vehicle schema refuses, a diverged plant) are logged as ``fmi2Error`` naming what and
-why, and every later ``fmi2DoStep`` returns ``fmi2Discard`` (:mod:`esp_cli.fmu.slave` says why no
-exception leaves an FMI call). pythonfmu forwards log messages only to an importer that
-instantiates with ``loggingOn`` (fmpy: ``debug_logging=True``).
+parameter the vehicle schema refuses, a diverged plant) are logged naming what and why (status
+error, category ``logStatusError``; a value set through FMI is named so, without a place in the
+FMU's copy of the vehicle file), and every later ``fmi2DoStep`` returns ``fmi2Discard``: the
+importer sees an early end, not ``fmi2Error`` (:mod:`esp_cli.fmu.slave` says why), and reads the
+reason only with logging on: pythonfmu forwards log messages only to an importer that
+instantiates with ``loggingOn`` (fmpy: ``debug_logging=True``; its ``simulate_fmu`` otherwise
+returns the rows up to the refusal without an exception or a message).
 
 Run-time needs: a ``pythonfmu`` FMU contains no Python. It runs in a Python 3 (3.11 or newer) with
 this package (``esp-cli``) and its dependencies installed; the FMU carries its vehicle file, the

@@ -169,9 +169,17 @@ def _vehicle(name: str):
     return Path(path), vehicle, plant
 
 
-def export_esp(vehicle_name: str, variant: str, out: Path, signals: str | None = None) -> tuple[Path, dict]:
+# estimate: a BMW redesigned export that calibrated took 11 s on the 2-core dev machine (issue 18's
+# review), numba's cache warm; a first run compiles the calibration's functions too (minutes)
+CALIBRATE_S = 11.0
+
+
+def export_esp(vehicle_name: str, variant: str, out: Path, signals: str | None = None, say=None) -> tuple[Path, dict]:
     """The ESP of ``variant`` for a vehicle (a path or a bundled name) as an FMU at ``out``.
-    ``signals`` default to the vehicle file's ``esp.signals``. Returns (path, the export record)."""
+    ``signals`` default to the vehicle file's ``esp.signals``. ``redesigned`` without the vehicle's
+    desired-value table calibrates one first and writes it beside the vehicle file (as ``esp run``
+    does), telling ``say`` (a callable taking a line, e.g. ``print``) before. Returns (path, the
+    export record)."""
     known = ", ".join(v for v in VARIANTS if v != "none")
     if variant == "none":
         raise InputError(None, "--variant", f"'none' has no controller to export ({known}); for the car use --plant")
@@ -192,10 +200,17 @@ def export_esp(vehicle_name: str, variant: str, out: Path, signals: str | None =
     if variant == "redesigned":
         from ..calibration import ensure_table, table_file
 
-        table = ensure_table(vehicle_file, vehicle)  # calibrated first if missing, as `esp run` does
         table_path = table_file(vehicle_file, vehicle)
+        if not table_path.exists() and say is not None:
+            say(
+                f"no desired-value table for {vehicle.name}: calibrating one (about {CALIBRATE_S:.0f} s, "
+                "longer while numba first compiles), "
+                f"written to {table_path}"
+            )
+        table = ensure_table(vehicle_file, vehicle)  # calibrated first if missing, as `esp run` does
+    car = car_data_of(vehicle, plant)
     try:
-        built = build_esp(car_data_of(vehicle, plant), esp, variant, PLANT_STEP_S, table)
+        built = build_esp(car, esp, variant, PLANT_STEP_S, table)
     except EspParamError as exc:
         raise InputError(vehicle_file, exc.field, exc.reason) from None
     ts = built.params.sample_time
@@ -212,7 +227,7 @@ def export_esp(vehicle_name: str, variant: str, out: Path, signals: str | None =
         "variant": variant,
         "signals": signals,
         "layout": layout(),
-        "variables": [v.to_json() for v in esp_vars(esp, variant, signals, built.params.v_ch)],
+        "variables": [v.to_json() for v in esp_vars(esp, variant, signals, car.characteristic_speed)],
     }
     with tempfile.TemporaryDirectory(prefix="esp_fmu_") as tmp:
         stage = Path(tmp)

@@ -31,6 +31,7 @@ SI base units, so an importing tool can convert them (:func:`fmi_unit`, :func:`b
 
 from __future__ import annotations
 
+import math
 import re
 import typing
 from dataclasses import asdict, dataclass
@@ -221,17 +222,56 @@ def _annotated_meta(annotation) -> list:
     return found
 
 
-def esp_parameter_vars(esp, variant: str, signals: str, v_ch: float) -> list[Var]:
+def no_effect(variant: str, weights: bool) -> dict[str, str]:
+    """The ``esp:`` figures that do nothing in the ESP of ``variant`` (``weights``: the file gives a
+    weight schedule, ``esp.weights``), with the reason: the controller's own dispatch
+    (:func:`esp_cli.esp.controller.controller_step`), stage by stage:
+
+    * the reference (``reference_stage``): ``redesigned`` reads r_des, beta_des from the
+      desired-value table, the others from the single-track model, the only user of v_ch
+      (``characteristic_speed``); the limits (``k_r``, ``beta_factor``) bound both;
+    * the torque (``torque_stage``): a weight schedule replaces the limits and ``m_lim`` as the
+      LQR's weights, so ``m_lim`` is then unused (``k_r``, ``beta_factor`` still bound the reference);
+    * the action: ``curve_rules_stage`` (``duisburg``: ``deadband_swa``; ``improved``:
+      ``deadband_ay``), ``allocation_stage`` (``redesigned``: ``secondary_effect``), none of
+      those for ``direct`` (the yaw moment itself)."""
+    out: dict[str, str] = {}
+    if variant == "redesigned":
+        out["characteristic_speed"] = "redesigned takes its desired values from the desired-value table"
+    if weights:
+        out["m_lim"] = "the weight schedule (esp.weights) replaces it as the LQR's torque weight"
+    if variant != "duisburg":
+        out["deadband_swa"] = "only duisburg's curve detection reads it"
+    if variant != "improved":
+        out["deadband_ay"] = "only improved's curve detection reads it"
+    if variant != "redesigned":
+        out["secondary_effect"] = "only the redesigned allocation reads it"
+    return out
+
+
+def esp_parameter_vars(esp, variant: str, signals: str, v_ch_rule: float) -> list[Var]:
     """The ``esp:`` section's figures as parameters, the vehicle file's values as start values:
     every quantity (tunable; ``sample_time`` fixed: it is the communication step), the estimator's
     with ``estimated`` signals, ``engine_cut`` for this variant and ``secondary_effect``. An optional
     figure the file leaves out (``characteristic_speed``, ``m_sat``) starts at 0, meaning "the default
-    rule" (the description says which value that is)."""
+    rule" (the description says which value that is: ``v_ch_rule``, the car's single-track v_ch,
+    whatever the file gives). A figure that does nothing in this variant (:func:`no_effect`) says so."""
     out = []
+    v_rule = (
+        f"{v_ch_rule:.4g} m/s for this car" if math.isfinite(v_ch_rule) else "none for this car: it does not understeer"
+    )
+    given = (
+        ""
+        if esp.characteristic_speed is None
+        else f"; the start value is the file's {esp.characteristic_speed:.4g} m/s"
+    )
     notes = {
-        "characteristic_speed": f"0: from the axle cornering stiffnesses ({v_ch:.4g} m/s for this car)",
+        "characteristic_speed": (
+            f"0: the single-track rule sqrt(l / EG) from the axle cornering stiffnesses ({v_rule}){given}"
+        ),
         "m_sat": "0: what the wheels of one side can make, from the wheel loads every sample",
     }
+    dead = no_effect(variant, esp.weights is not None)
     for name, info in type(esp).model_fields.items():
         value = getattr(esp, name)
         unit = _quantity_unit(info)
@@ -252,11 +292,15 @@ def esp_parameter_vars(esp, variant: str, signals: str, v_ch: float) -> list[Var
             )
         elif name == "secondary_effect":
             what = f"secondary effect of the redesigned allocation: {' or '.join(typing.get_args(info.annotation))}"
+            if name in dead:
+                what += f"; no effect in this FMU: {dead[name]}"
             out.append(
                 Var("esp.secondary_effect", "parameter", what, type="String", variability="tunable", start=value)
             )
         elif unit is not None:
             what = f"esp.{name} of the vehicle file" + (f"; {notes[name]}" if name in notes else "")
+            if name in dead:
+                what += f"; no effect in this FMU: {dead[name]}"
             fixed = "fixed" if name == "sample_time" else "tunable"
             start = 0.0 if value is None else float(value)
             out.append(Var(f"esp.{name}", "parameter", what, unit, variability=fixed, start=start))
@@ -273,7 +317,7 @@ def esp_parameter_vars(esp, variant: str, signals: str, v_ch: float) -> list[Var
     return out
 
 
-def esp_vars(esp, variant: str, signals: str, v_ch: float) -> list[Var]:
+def esp_vars(esp, variant: str, signals: str, v_ch_rule: float) -> list[Var]:
     """The ESP FMU's variables in value-reference order: inputs, outputs, parameters."""
     inputs = sensor_vars("input") if signals == "ideal" else measured_vars("input")
     outputs = [
@@ -289,7 +333,7 @@ def esp_vars(esp, variant: str, signals: str, v_ch: float) -> list[Var]:
         if name == "esp_active":
             unit, what = "1", "1 while the ESP intervenes, else 0"
         outputs.append(Var(name, "output", what, unit, variability="discrete"))
-    return inputs + outputs + esp_parameter_vars(esp, variant, signals, v_ch)
+    return inputs + outputs + esp_parameter_vars(esp, variant, signals, v_ch_rule)
 
 
 def plant_vars(esp_sample_time: float) -> list[Var]:

@@ -18,6 +18,7 @@ the bench machine, against 1 us for the plant step itself.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,7 @@ from ..errors import InputError
 
 NOISE_CHUNK = 4096  # sensor noise rows drawn at a time (20 s at 5 ms); the stream continues seamlessly
 STEP_TOL_S = 1e-9  # a communication step within this of a whole number of plant steps is that number
+_LOCATION = re.compile(r",? ?\(line \d+(?:, column \d+)?\)")  # a schema message's place in the file
 
 
 def preload() -> None:
@@ -77,6 +79,12 @@ def _vehicle(vehicle_file: Path):
     return load_vehicle(vehicle_file)
 
 
+def _file_value(esp: dict, name: str, default):
+    """The vehicle file's ``esp.name`` in the FMU parameter's form (an optional figure left out: 0)."""
+    value = esp.get(name, default)
+    return 0.0 if value is None and name in ("characteristic_speed", "m_sat") else value
+
+
 class PlantModel:
     """The vehicle plant with its ABS, powertrain and sensors, from a vehicle file.
 
@@ -107,16 +115,23 @@ class PlantModel:
         seed: int,
         sample_time: float,
         actuation: np.ndarray,
+        t0: float = 0.0,
     ) -> None:
-        """Initial state, sensor models, and the record at t0 (published by stepping a copy once)."""
+        """Initial state at time ``t0`` (s), sensor models, and the record at t0 (published by
+        stepping a copy once)."""
         from ..config.sensors import timing_errors
         from ..esp.params import EspParamError, sample_steps
         from ..sensors import NOISE, measure, new_sensor_state, sensor_params
         from ..vehicle.model import initial_state
 
-        for name, value in (("v0", v0), ("x0", x0), ("y0", y0), ("psi0", psi0), ("mu", mu)):
+        for name, value in (("v0", v0), ("x0", x0), ("y0", y0), ("psi0", psi0), ("mu", mu), ("start time", t0)):
             if not math.isfinite(value):
                 raise ModelError(f"{name}: {value} is not a finite number")
+        if seed < 0:
+            raise ModelError(
+                f"sensor_seed: {seed} is negative: it seeds numpy's random generator (default_rng), which takes "
+                "a non-negative integer"
+            )
         if v0 < 0.0:
             raise ModelError(f"v0: {v0:g} m/s: the plant starts at rest or rolling forward (v0 >= 0)")
         self.check_mu(mu)
@@ -128,6 +143,7 @@ class PlantModel:
         if problem:
             raise ModelError(f"esp_sample_time: {sample_time * 1e3:g} ms does not fit the car's sensors: {problem}")
         self.state = initial_state(self.plant, v0, x=x0, y=y0, psi=psi0)
+        self.state[_state_slot("TIME")] = t0  # the importer's start time (setupExperiment)
         self.params = sensor_params(self.vehicle.sensors, sample_time)
         self.history, self.held, self.onset = new_sensor_state(self.params, 0)
         self.faults = np.zeros((0, self.params.shape[1]))
@@ -267,7 +283,18 @@ class EspModel:
         try:
             return validate(Vehicle, data, self.vehicle_file).esp
         except InputError as exc:
-            lines = [f"{field or 'esp'}: {reason}" for field, reason in ((exc.field, exc.reason), *exc.more)]
+            # the line and column point into the FMU's own copy of the vehicle file: of no use for a
+            # value the importer set, so the message says where it came from instead
+            file_esp = self.vehicle.esp.model_dump(mode="python")
+            lines = []
+            for field, reason in ((exc.field, exc.reason), *exc.more):
+                reason = _LOCATION.sub("", reason)
+                name = (field or "").removeprefix("esp.")
+                changed = [
+                    n for n, value in values.items() if _file_value(file_esp, n.removeprefix("esp."), value) != value
+                ]
+                through_fmi = any(n.removeprefix("esp.") == name or (not name and n in reason) for n in changed)
+                lines.append(f"{field or 'esp'}: {reason}" + (" (set through FMI)" if through_fmi else ""))
             raise ModelError("; ".join(lines)) from None
 
     def configure(self, values: dict[str, object]) -> None:

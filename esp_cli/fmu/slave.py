@@ -9,12 +9,18 @@ numerics are :mod:`esp_cli.fmu.models`.
 
 A refused request (a step that is not the sample time, a fixed parameter set after
 initialisation, a parameter value the vehicle schema refuses, a diverged plant) is logged with
-status ``fmi2Error`` and the message naming what and why (category ``logStatusError``; pythonfmu
-forwards messages only to an importer that instantiated with ``loggingOn``), and from then on
-every ``fmi2DoStep`` returns ``fmi2Discard`` repeating it: the simulation stops at the next step
-with the reason. No exception leaves an FMI call: pythonfmu 0.7 answers one with ``fmi2Fatal``
-after releasing the instance's Python objects, and the importer's ``fmi2FreeInstance`` then
-releases them a second time (measured: every process that went on aborted).
+the message naming what and why (status ``fmi2Error`` and category ``logStatusError`` in the
+logger callback; pythonfmu forwards messages only to an importer that instantiated with
+``loggingOn``), and from then on every ``fmi2DoStep`` returns ``fmi2Discard`` repeating it: the
+importer sees ``fmi2Discard`` (an early end of the simulation, fmpy: no exception, the rows up to
+there) and must turn logging on to read the reason. No FMI call returns ``fmi2Error``: pythonfmu
+0.7 maps a ``False`` from ``do_step`` to ``fmi2Discard`` and has no other status but an exception,
+which it answers with ``fmi2Fatal`` after releasing the instance's Python objects; the importer's
+``fmi2FreeInstance`` then releases them a second time (measured: every process that went on
+aborted). So no exception leaves an FMI call here.
+
+``setupExperiment``'s start time is the plant's initial time (``sensor.t``, ``measured.t`` and the
+plant's clock start there); the ESP needs none (its samples are counted from the start).
 """
 
 from __future__ import annotations
@@ -94,6 +100,7 @@ class _Base(Fmi2Slave):
         self.inputs_changed = False
         self.params_changed = False
         self.failure: str | None = None  # the first refusal: every step after it is refused with it
+        self.start_time = 0.0  # setupExperiment's
         for k, v in enumerate(self.variables):
             if v.type == "Real":
                 self.values[k] = 0.0 if v.start is None else float(v.start)
@@ -150,7 +157,8 @@ class _Base(Fmi2Slave):
 
     # --- the FMI calls: none lets an exception out (module docstring) ----------------
     def fail(self, exc: Exception) -> None:
-        """Log a refusal (ModelError: its message; anything else: a bug, with its type) as fmi2Error."""
+        """Log a refusal (ModelError: its message; anything else: a bug, with its type) with status
+        error; the next doStep returns fmi2Discard (module docstring)."""
         message = str(exc) if isinstance(exc, ModelError) else f"{type(exc).__name__}: {exc}"
         self.failure = self.failure or message
         self.log(message, Fmi2Status.error)
@@ -163,6 +171,9 @@ class _Base(Fmi2Slave):
 
     def advance(self, current_time: float, step_size: float) -> None:
         """One communication step (``doStep``)."""
+
+    def setup_experiment(self, start_time: float, stop_time=None, tolerance=None) -> None:
+        self.start_time = float(start_time)
 
     def exit_initialization_mode(self) -> None:
         try:
@@ -328,6 +339,7 @@ class PlantSlave(_Base):
             int(p["sensor_seed"]),
             float(p["esp_sample_time"]),
             self.values[self.in_vrs],
+            self.start_time,
         )
         self.params_changed = False
         self.initialized = True
