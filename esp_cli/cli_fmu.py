@@ -28,10 +28,12 @@ measured record and the pose; it steps in whole plant steps of 1 ms.
 The FMU carries the vehicle file, its tyre files and the desired-value table (redesigned: a car
 without one gets one calibrated first, about 10 s with numba's cache warm, written beside its
 vehicle file as esp run does), and runs in a Python with esp-cli installed (pythonfmu FMUs call
-back into Python; on Linux a non-Python host needs LD_PRELOAD=libpython3.X.so). A refused
-request (a step that is not the sample time, a parameter value the vehicle schema refuses) ends
-the simulation: doStep returns fmi2Discard, and the reason is logged (category logStatusError),
-so turn the FMU's logging on to read it (fmpy: debug_logging=True). Building needs pythonfmu:
+back into Python). A Python host calls esp_cli.fmu.models.preload() before loading the FMU (for
+fmpy's command line: a sitecustomize.py on PYTHONPATH that calls it), or it may abort at exit;
+on Linux a non-Python host needs LD_PRELOAD=libpython3.X.so. A refused request (a step that is
+not the sample time, a parameter value the vehicle schema refuses) ends the simulation: doStep
+returns fmi2Discard, and the reason is logged (category logStatusError), so turn the FMU's
+logging on to read it (fmpy: debug_logging=True). Building needs pythonfmu:
 pip install 'esp-cli[fmu]'.
 Exit codes: 0 written, 2 bad input."""
 

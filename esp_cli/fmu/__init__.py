@@ -49,7 +49,10 @@ Run-time needs: a ``pythonfmu`` FMU contains no Python. It runs in a Python 3 (3
 this package (``esp-cli``) and its dependencies installed; the FMU carries its vehicle file, the
 tyre property files and (``redesigned``) the desired-value table in ``resources/``, and the
 ``pythonfmu`` runtime files. pythonfmu ships its wrapper library for linux64 and win64 only. A
-Python host (fmpy) loads it in-process and should call :func:`esp_cli.fmu.models.preload` before
-(the reason is there); a non-Python host on Linux needs ``LD_PRELOAD=/path/to/libpython3.X.so``
-of that Python.
+Python host (fmpy) loads it in-process and must call :func:`esp_cli.fmu.models.preload` before
+loading an FMU (fmpy's command line: a ``sitecustomize.py`` on ``PYTHONPATH`` that calls it), or
+the process may abort at exit (the measurements are there); a non-Python host on Linux needs
+``LD_PRELOAD=/path/to/libpython3.X.so`` of that Python, and on this machine such a host (a
+minimal C master) ran the FMUs to the end but aborted at exit (heap corruption after numba code
+ran; unsolved).
 """

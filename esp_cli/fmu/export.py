@@ -45,10 +45,11 @@ import ctypes
 # pythonfmu's loader finds the model class by the text "class <name>(Fmi2Slave):"
 from esp_cli.fmu.slave import {base} as Fmi2Slave  # noqa: N814
 
-# pythonfmu 0.7's wrapper runs this file again at every instantiation (its globals: this module's
-# namespace) and then drops a reference to that namespace it does not hold. Take one for it each
-# time the file runs, or the namespace is freed once a few instances have come and gone and the
-# interpreter crashes (measured: 7 in 40 processes of five instances each aborted at exit).
+# pythonfmu 0.7's wrapper (findClass in PySlaveInstance.cpp) runs this file again at every
+# instantiation, this module's namespace as its globals, and then releases that namespace, a
+# reference it only borrowed (PyModule_GetDict). Take one for it each time the file runs: measured,
+# the namespace's count stays at 2 over three instances (the import's run keeps one for the
+# process); without it the count is 0 after the first instance and the second one crashes.
 ctypes.pythonapi.Py_IncRef(ctypes.py_object(globals()))
 
 

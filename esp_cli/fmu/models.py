@@ -35,11 +35,17 @@ _LOCATION = re.compile(r",? ?\(line \d+(?:, column \d+)?\)")  # a schema message
 def preload() -> None:
     """Import what the models use, in the host, before an FMU of this package is instantiated.
 
-    Measured with fmpy and pythonfmu 0.7.0: when numba and the other compiled packages are first
-    imported inside an FMU call (the model's import during ``fmi2Instantiate``), freeing instances
-    afterwards (``fmi2FreeInstance``) corrupted the C heap in 5 to 7 of 40 processes of ten
-    instances (glibc aborted at exit); imported in the host first, 0 of 40. A Python host calls
-    this before loading the FMUs (:class:`esp_cli.fmu.cosim.Slave` does)."""
+    Measured with fmpy 0.3.32 and pythonfmu 0.7.0 (issue 18's review and its fix): when these
+    packages are imported after an FMU's library was loaded, processes abort at exit with a
+    corrupted C heap (glibc detects it in scipy's libgfortran exit handler, after the simulation
+    ran to its end): ``fmpy simulate`` of the estimated ESP FMU 5 of 5, of the plant FMU 0 of 10;
+    with this called first (a Python host before loading the FMUs, :class:`esp_cli.fmu.cosim.Slave`
+    does; fmpy's command line through a ``sitecustomize.py`` that calls it) 0 of 5 and 0 of 10. Not
+    the cause: pythonfmu's reference to the script's namespace (balanced, see the script's
+    comment), the FMI calls (a process that only loads the library, then imports these, aborts
+    too). A non-Python host (Python started by the FMU's wrapper) still aborts at exit whenever
+    numba-compiled code has run, with this preloaded by ``sitecustomize.py`` or not (3 of 3;
+    ``NUMBA_DISABLE_JIT=1``: 0 of 2): not solved."""
     from .. import desired_table, sensors, simulate  # noqa: F401
     from ..config import loader, vehicle  # noqa: F401
     from ..esp import controller, estimation, params  # noqa: F401
