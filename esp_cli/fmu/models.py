@@ -45,7 +45,9 @@ def preload() -> None:
     comment), the FMI calls (a process that only loads the library, then imports these, aborts
     too). A non-Python host (Python started by the FMU's wrapper) still aborts at exit whenever
     numba-compiled code has run, with this preloaded by ``sitecustomize.py`` or not (3 of 3;
-    ``NUMBA_DISABLE_JIT=1``: 0 of 2): not solved."""
+    ``NUMBA_DISABLE_JIT=1``: 0 of 2), and so does a trivial pythonfmu FMU without this package
+    that compiles and calls one numba function (3 of 3): pythonfmu 0.7 with numba in a non-Python
+    host, not solved here."""
     from .. import desired_table, sensors, simulate  # noqa: F401
     from ..config import loader, vehicle  # noqa: F401
     from ..esp import controller, estimation, params  # noqa: F401
