@@ -18,6 +18,7 @@ the bench machine, against 1 us for the plant step itself.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -28,16 +29,25 @@ from ..errors import InputError
 
 NOISE_CHUNK = 4096  # sensor noise rows drawn at a time (20 s at 5 ms); the stream continues seamlessly
 STEP_TOL_S = 1e-9  # a communication step within this of a whole number of plant steps is that number
+_LOCATION = re.compile(r",? ?\(line \d+(?:, column \d+)?\)")  # a schema message's place in the file
 
 
 def preload() -> None:
     """Import what the models use, in the host, before an FMU of this package is instantiated.
 
-    Measured with fmpy and pythonfmu 0.7.0: when numba and the other compiled packages are first
-    imported inside an FMU call (the model's import during ``fmi2Instantiate``), freeing instances
-    afterwards (``fmi2FreeInstance``) corrupted the C heap in 5 to 7 of 40 processes of ten
-    instances (glibc aborted at exit); imported in the host first, 0 of 40. A Python host calls
-    this before loading the FMUs (:class:`esp_cli.fmu.cosim.Slave` does)."""
+    Measured with fmpy 0.3.32 and pythonfmu 0.7.0 (issue 18's review and its fix): when these
+    packages are imported after an FMU's library was loaded, processes abort at exit with a
+    corrupted C heap (glibc detects it in scipy's libgfortran exit handler, after the simulation
+    ran to its end): ``fmpy simulate`` of the estimated ESP FMU 5 of 5, of the plant FMU 0 of 10;
+    with this called first (a Python host before loading the FMUs, :class:`esp_cli.fmu.cosim.Slave`
+    does; fmpy's command line through a ``sitecustomize.py`` that calls it) 0 of 5 and 0 of 10. Not
+    the cause: pythonfmu's reference to the script's namespace (balanced, see the script's
+    comment), the FMI calls (a process that only loads the library, then imports these, aborts
+    too). A non-Python host (Python started by the FMU's wrapper) still aborts at exit whenever
+    numba-compiled code has run, with this preloaded by ``sitecustomize.py`` or not (3 of 3;
+    ``NUMBA_DISABLE_JIT=1``: 0 of 2), and so does a trivial pythonfmu FMU without this package
+    that compiles and calls one numba function (3 of 3): pythonfmu 0.7 with numba in a non-Python
+    host, not solved here."""
     from .. import desired_table, sensors, simulate  # noqa: F401
     from ..config import loader, vehicle  # noqa: F401
     from ..esp import controller, estimation, params  # noqa: F401
@@ -77,6 +87,12 @@ def _vehicle(vehicle_file: Path):
     return load_vehicle(vehicle_file)
 
 
+def _file_value(esp: dict, name: str, default):
+    """The vehicle file's ``esp.name`` in the FMU parameter's form (an optional figure left out: 0)."""
+    value = esp.get(name, default)
+    return 0.0 if value is None and name in ("characteristic_speed", "m_sat") else value
+
+
 class PlantModel:
     """The vehicle plant with its ABS, powertrain and sensors, from a vehicle file.
 
@@ -107,16 +123,23 @@ class PlantModel:
         seed: int,
         sample_time: float,
         actuation: np.ndarray,
+        t0: float = 0.0,
     ) -> None:
-        """Initial state, sensor models, and the record at t0 (published by stepping a copy once)."""
+        """Initial state at time ``t0`` (s), sensor models, and the record at t0 (published by
+        stepping a copy once)."""
         from ..config.sensors import timing_errors
         from ..esp.params import EspParamError, sample_steps
         from ..sensors import NOISE, measure, new_sensor_state, sensor_params
         from ..vehicle.model import initial_state
 
-        for name, value in (("v0", v0), ("x0", x0), ("y0", y0), ("psi0", psi0), ("mu", mu)):
+        for name, value in (("v0", v0), ("x0", x0), ("y0", y0), ("psi0", psi0), ("mu", mu), ("start time", t0)):
             if not math.isfinite(value):
                 raise ModelError(f"{name}: {value} is not a finite number")
+        if seed < 0:
+            raise ModelError(
+                f"sensor_seed: {seed} is negative: it seeds numpy's random generator (default_rng), which takes "
+                "a non-negative integer"
+            )
         if v0 < 0.0:
             raise ModelError(f"v0: {v0:g} m/s: the plant starts at rest or rolling forward (v0 >= 0)")
         self.check_mu(mu)
@@ -128,6 +151,7 @@ class PlantModel:
         if problem:
             raise ModelError(f"esp_sample_time: {sample_time * 1e3:g} ms does not fit the car's sensors: {problem}")
         self.state = initial_state(self.plant, v0, x=x0, y=y0, psi=psi0)
+        self.state[_state_slot("TIME")] = t0  # the importer's start time (setupExperiment)
         self.params = sensor_params(self.vehicle.sensors, sample_time)
         self.history, self.held, self.onset = new_sensor_state(self.params, 0)
         self.faults = np.zeros((0, self.params.shape[1]))
@@ -267,7 +291,18 @@ class EspModel:
         try:
             return validate(Vehicle, data, self.vehicle_file).esp
         except InputError as exc:
-            lines = [f"{field or 'esp'}: {reason}" for field, reason in ((exc.field, exc.reason), *exc.more)]
+            # the line and column point into the FMU's own copy of the vehicle file: of no use for a
+            # value the importer set, so the message says where it came from instead
+            file_esp = self.vehicle.esp.model_dump(mode="python")
+            lines = []
+            for field, reason in ((exc.field, exc.reason), *exc.more):
+                reason = _LOCATION.sub("", reason)
+                name = (field or "").removeprefix("esp.")
+                changed = [
+                    n for n, value in values.items() if _file_value(file_esp, n.removeprefix("esp."), value) != value
+                ]
+                through_fmi = any(n.removeprefix("esp.") == name or (not name and n in reason) for n in changed)
+                lines.append(f"{field or 'esp'}: {reason}" + (" (set through FMI)" if through_fmi else ""))
             raise ModelError("; ".join(lines)) from None
 
     def configure(self, values: dict[str, object]) -> None:
@@ -293,7 +328,10 @@ class EspModel:
         self.work = new_work()
         self.act = np.zeros(rec.N_ACT)
         self.act[rec.TORQUE_LIMIT] = LIMIT_OFF
-        self.out = np.zeros(rec.N_CTRL_OUT)
+        # the controller's record before its first sample: NaN (no ESP yet), as in-process, except
+        # the flags, which are 0 (not active, no fault)
+        self.out = np.full(rec.N_CTRL_OUT, np.nan)
+        self.out[[rec.O_ACTIVE, rec.O_FAULT]] = 0.0
         # the sample's scratch: the state it starts from is copied in, so a sample can be redone
         self._next = (self.state.copy(), self.est_state.copy(), self.view.copy())
         # the record the controller must not read with estimated signals: NaN shows any such read
