@@ -8,9 +8,11 @@ A parameter is a numeric field of the esp section (``m_lim``, ``m_th``, ``k_r``,
 ``deadband_ay``, ...) or a figure of a node of its weight schedule, ``weights[k].beta_tol``,
 ``weights[k].r_tol`` or ``weights[k].torque_budget`` (the vehicle file must have that node; the
 node speeds are not tuned). Without a tuning spec the search covers :data:`DEFAULT_BOUNDS`: the
-report's form (``m_lim``, ``m_th``, ``k_r``, ``beta_factor``, ``deadband_ay``) for a file without
-a schedule; for a file with one, the schedule's figures between 1/3 and 3 times the file's values
-and ``m_th``, ``deadband_ay`` (the schedule replaces ``k_r``, ``beta_factor`` and ``m_lim`` as weights).
+report's form (``m_lim``, ``m_th``, ``k_r``, ``beta_factor``) for a file without a schedule; for a
+file with one, the schedule's figures between 1/3 and 3 times the file's values and ``m_th`` (the
+schedule replaces ``k_r``, ``beta_factor`` and ``m_lim`` as weights). A curve detection's deadband is
+added where the training suite runs the one variant that reads it: ``deadband_ay`` with ``improved``,
+``deadband_swa`` with ``duisburg`` (``redesigned`` and ``direct`` read neither).
 The default bounds are estimates: a factor of about 3 around the DESIGN §4.6 defaults each way,
 inside the schema's range. A tuning spec (YAML) narrows or changes them::
 
@@ -226,8 +228,12 @@ DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
     "m_th": (300.0, 5e3),  # N m: activation threshold (default 1.5 kN m)
     "k_r": (0.3, 1.0),  # 1: yaw-rate limit factor (default 0.8)
     "beta_factor": (0.005, 0.06),  # s^2/m: side-slip limit factor (default 0.02)
-    "deadband_ay": (0.1, 2.0),  # m/s^2: curve detection (default 0.5)
+    "deadband_ay": (0.1, 2.0),  # m/s^2: improved's curve detection (default 0.5)
+    "deadband_swa": (0.002, 0.06),  # rad: duisburg's curve detection (default 1 deg; 0.1-3.4 deg)
 }
+# the curve detections act in one variant each (esp_cli.esp.controller.curve_rules_stage): searched only
+# where the training suite runs that variant, else a dimension the objective cannot feel
+CURVE_DEADBANDS = {"deadband_ay": "improved", "deadband_swa": "duisburg"}
 SCHEDULE_FACTOR = 3.0  # a schedule's figures: the file's value / 3 .. x 3 by default
 
 
@@ -323,11 +329,17 @@ def check_esp(esp: EspParams, overrides: tuple) -> EspParams:
     return EspParams.model_validate(section.model_dump())
 
 
-def default_params(esp: EspParams) -> list[Param]:
+def default_params(esp: EspParams, variants: tuple[str, ...] = ("improved", "duisburg")) -> list[Param]:
     """:data:`DEFAULT_BOUNDS` (a file without a schedule) or the schedule's figures within
-    :data:`SCHEDULE_FACTOR` of the file's and m_th, deadband_ay (module docstring)."""
+    :data:`SCHEDULE_FACTOR` of the file's and m_th (module docstring); a curve detection's deadband
+    only where ``variants`` (the training suite's) include the variant that reads it."""
+    deadbands = [name for name, variant in CURVE_DEADBANDS.items() if variant in variants]
     if not esp.weights:
-        return [Param(name, lo, hi, parse_name(name, esp)) for name, (lo, hi) in DEFAULT_BOUNDS.items()]
+        return [
+            Param(name, lo, hi, parse_name(name, esp))
+            for name, (lo, hi) in DEFAULT_BOUNDS.items()
+            if name not in CURVE_DEADBANDS or name in deadbands
+        ]
     params = []
     for k, node in enumerate(esp.weights):
         for figure in TUNABLE_NODE_FIELDS:
@@ -340,7 +352,7 @@ def default_params(esp: EspParams) -> list[Param]:
                     f"weights[{k}].{figure}", value / SCHEDULE_FACTOR, high, parse_name(f"weights[{k}].{figure}", esp)
                 )
             )
-    return params + [Param(name, *DEFAULT_BOUNDS[name], parse_name(name, esp)) for name in ("m_th", "deadband_ay")]
+    return params + [Param(name, *DEFAULT_BOUNDS[name], parse_name(name, esp)) for name in ("m_th", *deadbands)]
 
 
 @dataclass(frozen=True)
@@ -355,12 +367,12 @@ def _line(marks: dict, key: tuple) -> str:
     return f" (line {where[0]}, column {where[1]})" if where else ""
 
 
-def load_spec(path: Path | None, esp: EspParams) -> TuningSpec:
+def load_spec(path: Path | None, esp: EspParams, variants: tuple[str, ...] = ("improved", "duisburg")) -> TuningSpec:
     """A tuning spec file (module docstring), checked against the vehicle's esp section: every
     name tunable, every bound a quantity of its unit, low < high, and both bounds accepted by the
-    esp section's schema; None: the defaults."""
+    esp section's schema; None: the defaults (for the training suite's ``variants``)."""
     if path is None:
-        return TuningSpec(default_params(esp), dict(DEFAULT_WEIGHTS))
+        return TuningSpec(default_params(esp, variants), dict(DEFAULT_WEIGHTS))
     data = read_yaml(path)
     marks = _marks(path)
     unknown = [k for k in data if k not in ("parameters", "objective")]
@@ -383,7 +395,7 @@ def load_spec(path: Path | None, esp: EspParams) -> TuningSpec:
         weights[name] = float(w)
     entries = data.get("parameters")
     if entries is None:
-        return TuningSpec(default_params(esp), weights, path)
+        return TuningSpec(default_params(esp, variants), weights, path)
     if not isinstance(entries, dict) or not entries:
         raise InputError(path, "parameters", "must map parameter names to [low, high]" + _line(marks, ("parameters",)))
     params = []
@@ -521,8 +533,8 @@ def optimise(
 # ----------------------------------------------------------------------------- the runs
 
 
-def _suite_variants(path: Path, option: str) -> None:
-    """A tuning's suite must be a suite file with an ESP variant."""
+def _suite_variants(path: Path, option: str) -> tuple[str, ...]:
+    """A tuning's suite must be a suite file with an ESP variant; returns its variants."""
     data = read_yaml(path)
     if not is_suite(data):
         raise InputError(
@@ -532,6 +544,7 @@ def _suite_variants(path: Path, option: str) -> None:
     if option == "--suite" and all(v == "none" for v in suite.variants):
         where = _line(_marks(path), ("variants",))
         raise InputError(path, "variants", f"the training suite has no ESP variant (only none): nothing to tune{where}")
+    return tuple(suite.variants)
 
 
 class SuiteEvaluator:
@@ -801,12 +814,12 @@ def tune(
     vehicle_file = resolve_vehicle(str(vehicle))
     train = resolve_maneuver(str(suite))
     check = resolve_maneuver(str(validate_suite))
-    _suite_variants(train, "--suite")
+    variants = _suite_variants(train, "--suite")
     _suite_variants(check, "--validate")
     out = Path(out) if out is not None else Path(f"{vehicle_file.stem}_tuned_esp.yaml")
     check_out(out, vehicle_file)
     esp = _vehicle_esp(vehicle_file)
-    tuning = load_spec(None if spec is None else Path(spec), esp)
+    tuning = load_spec(None if spec is None else Path(spec), esp, variants)
     store_dir = Path(store) if store is not None else out.with_suffix(".store")
     if evaluator is None:
         evaluator = SuiteEvaluator(train, vehicle_file, store_dir, jobs)

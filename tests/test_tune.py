@@ -236,3 +236,16 @@ def test_cli_exit_code_2_on_a_training_suite_without_esp(tmp_path):
     assert done.returncode == 2, done.stderr
     assert f"error: {quiet}: variants: the training suite has no ESP variant" in done.stderr
     assert "Traceback" not in done.stderr
+
+
+def test_the_default_search_leaves_out_a_deadband_the_training_variants_do_not_read():
+    """redesigned and direct read neither curve detection (tests/test_fmu.py shows the redesigned ESP's
+    outputs bit-identical with both deadbands far off): the search must not spend a dimension on them."""
+    from esp_cli.config.vehicle import EspParams
+    from esp_cli.tune import default_params
+
+    esp = EspParams()
+    names = {v: {p.name for p in default_params(esp, (v,))} for v in ("redesigned", "direct", "improved", "duisburg")}
+    assert names["redesigned"] == names["direct"] == {"m_lim", "m_th", "k_r", "beta_factor"}
+    assert names["improved"] == names["redesigned"] | {"deadband_ay"}
+    assert names["duisburg"] == names["redesigned"] | {"deadband_swa"}

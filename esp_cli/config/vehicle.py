@@ -323,7 +323,7 @@ class EspParams(Strict):
     engine_cut_hold: Q("s", ge=0) = 0.2
     engine_cut_ramp: Q("s", gt=0) = 0.5
     deadband_swa: Q("rad", ge=0) = 0.017453292519943295  # 1 deg: curve detection of duisburg
-    deadband_ay: Q("m/s^2", ge=0) = 0.5  # curve detection of improved and redesigned
+    deadband_ay: Q("m/s^2", ge=0) = 0.5  # curve detection of improved (redesigned allocates by the torque)
     secondary_effect: Literal["at_limit", "refined"] = "at_limit"
     # what the controller reads (DESIGN §4.7): its own estimates from the car's sensors, or the
     # plant's record (beta, wheel loads, friction limits: the report's oracle)

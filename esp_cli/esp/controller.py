@@ -165,7 +165,7 @@ class ControllerParams(NamedTuple):
     cut_ramp      engine-torque limit ramp back to full                       s
     torque_full   full-load engine torque (the ramp's end)                    N m
     deadband_swa  |SWA| below which duisburg's curve holds                    rad
-    deadband_ay   |a_y| below which improved/redesigned's curve holds         m/s^2
+    deadband_ay   |a_y| below which improved's curve holds                    m/s^2
     refined       1: refined secondary-effect form of the allocation          -
     mass          vehicle mass m                                              kg
     yaw_inertia   yaw moment of inertia J_z                                   kg m^2
