@@ -81,7 +81,7 @@ def run_loop(
     sensor_params, noise, faults = esp.sensor_params, esp.noise, esp.faults
     history, held, onset = esp.history, esp.held, esp.onset
     estimated = esp.every > 0 and esp.params.signals > 0.5
-    n_sample = 0
+    n_sample = np.int64(0)  # not the literal 0: numba would compile measure() for Literal[int](0) as well
     # countdowns instead of k % every and k % out_every: an integer division each, every step
     to_sample = esp.every  # plant steps to the controller's next sample
     to_record = 0  # plant steps to the next kept record

@@ -539,7 +539,9 @@ def _clip(x: float, lo: float, hi: float) -> float:
     return min(max(x, lo), hi)
 
 
-@hot
+# inlined: called with a dozen constant slots, each of which numba would otherwise compile as its own
+# Literal[int] specialisation (12 compilations of the first run, measured)
+@hot(inline=True)
 def _lowpass(es, slot: int, x: float, ts: float, tau: float) -> float:
     """First-order filter y += (x - y) T_s / max(tau, T_s) in state slot ``slot``; returns y."""
     y = es[slot] + (x - es[slot]) * (ts / max(tau, ts))
