@@ -115,9 +115,13 @@ def run_loop(
         if record:
             to_record = out_every
             if n_out < records.shape[0]:
-                records[n_out, :] = sensor
+                # element by element: a slice assignment makes numba compile its shape-mismatch error
+                # (string formatting, ~4 s of the first compilation, measured) for a case that cannot occur
+                for j in range(sensor.shape[0]):
+                    records[n_out, j] = sensor[j]
                 if esp.every > 0:
-                    esp_records[n_out, :] = esp_out
+                    for j in range(esp_out.shape[0]):
+                        esp_records[n_out, j] = esp_out[j]
                 n_out += 1
         to_record -= 1
         if is_diverged(state):
