@@ -54,6 +54,56 @@ def _options(inline: bool, nogil: bool, borrowed: bool) -> dict[str, Any]:
     return options
 
 
+_SHARED_SCOPES = threading.local()  # .copies: source scope id -> its copy, inside one inlining
+
+
+def _share_scope_copies() -> bool:
+    """Make numba's IR inliner copy a function's variable scope once per inlining, not once per block.
+
+    Written here because no numba release does it (0.60-0.68 checked). ``inline="always"`` copies the
+    callee's IR with one ``copy.deepcopy`` per basic block, and every copied variable deep-copies the
+    scope it lives in, i.e. every variable of the function: blocks x variables copies, twice per inlining.
+    For the plant step inlined into the step loop (about 200 blocks, thousands of variables) that was
+    3.7 million variable copies and 40-50 % of the first compilation (measured with cProfile and by timing
+    numba's ``inline_function``). The original IR has one scope for all its blocks, and the inliner
+    re-homes the inlined blocks in the caller's scope (``block.scope = scope``) after renaming the
+    callee's variables by name, so one shared copy per inlining is what the copy should have been; the
+    compiled code is the same (the step loop's records are bit-identical with and without the patch).
+    Returns False, changing nothing, where numba's internals are not the expected ones."""
+    import copy
+
+    from numba.core import inline_closurecall, ir
+
+    worker = getattr(inline_closurecall, "InlineWorker", None)
+    original = getattr(worker, "inline_ir", None)
+    if original is None or "__deepcopy__" in vars(ir.Scope) or hasattr(ir.Scope, "__slots__"):
+        return False
+
+    def scope_deepcopy(self, memo):
+        copies = getattr(_SHARED_SCOPES, "copies", None)
+        if copies is not None and id(self) in copies:
+            return copies[id(self)]
+        new = ir.Scope.__new__(ir.Scope)  # what copy.deepcopy does for a plain object, by hand
+        memo[id(self)] = new
+        if copies is not None:
+            copies[id(self)] = new
+        new.__dict__.update(copy.deepcopy(self.__dict__, memo))
+        return new
+
+    @functools.wraps(original)
+    def inline_ir(self, *args, **kwargs):
+        outer = getattr(_SHARED_SCOPES, "copies", None)
+        _SHARED_SCOPES.copies = {}
+        try:
+            return original(self, *args, **kwargs)
+        finally:
+            _SHARED_SCOPES.copies = outer
+
+    ir.Scope.__deepcopy__ = scope_deepcopy
+    worker.inline_ir = inline_ir
+    return True
+
+
 def _compile(func: Callable, flags: tuple[bool, bool, bool]) -> Callable:
     from numba import njit
 
@@ -108,6 +158,7 @@ def load() -> None:
     with _LOCK:
         if _njit is not None:
             return
+        _share_scope_copies()
         for stub in _PENDING:
             stub._dispatcher = _compile(stub.py_func, stub._flags)
         _njit = _compile
