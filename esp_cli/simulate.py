@@ -81,7 +81,7 @@ def run_loop(
     sensor_params, noise, faults = esp.sensor_params, esp.noise, esp.faults
     history, held, onset = esp.history, esp.held, esp.onset
     estimated = esp.every > 0 and esp.params.signals > 0.5
-    n_sample = 0
+    n_sample = np.int64(0)  # not the literal 0: numba would compile measure() for Literal[int](0) as well
     # countdowns instead of k % every and k % out_every: an integer division each, every step
     to_sample = esp.every  # plant steps to the controller's next sample
     to_record = 0  # plant steps to the next kept record
@@ -115,9 +115,13 @@ def run_loop(
         if record:
             to_record = out_every
             if n_out < records.shape[0]:
-                records[n_out, :] = sensor
+                # element by element: a slice assignment makes numba compile its shape-mismatch error
+                # (string formatting, ~4 s of the first compilation, measured) for a case that cannot occur
+                for j in range(sensor.shape[0]):
+                    records[n_out, j] = sensor[j]
                 if esp.every > 0:
-                    esp_records[n_out, :] = esp_out
+                    for j in range(esp_out.shape[0]):
+                        esp_records[n_out, j] = esp_out[j]
                 n_out += 1
         to_record -= 1
         if is_diverged(state):
