@@ -8,17 +8,26 @@ after one warm-up run that loads the compiled step loop; 1-core and N-core timin
 alternate so that the machine's load falls on both, and each rep first measures the
 machine's own N-process speed-up on a pure CPU loop: on a shared machine the suite's
 speed-up is read against it (the reps where the cores were free are summarised apart). Target: N = 2 gives >= 1.8 x the
-1-core figure. Run: ``python bench/suite_throughput.py [--runs N] [--jobs N]``.
+1-core figure.
+
+Each rep also times the pure simulation of the same 100 runs in this process: the compiled
+step loop alone (:func:`esp_cli.suites.execute.simulate_setup`) on the very setups, drivers
+and fresh controller states the suite simulated (captured during the warm-up, copied before
+the timing), without metrics or store; the suite's 1-process throughput is printed as a
+share of it (target >= 85 %). Run: ``python bench/suite_throughput.py [--runs N] [--jobs N]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
+import importlib
 import os
 import platform
 import shutil
 import statistics
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -43,6 +52,39 @@ def timed(suite: Path, folder: Path, jobs: int) -> tuple[float, int]:
     wall = time.perf_counter() - t0
     count = int(lines[0].split(" runs")[0])
     return wall, count
+
+
+def captured_simulations(suite: Path, folder: Path) -> list[tuple]:
+    """Run the suite once (the warm-up) and keep the arguments of every simulation it made: the
+    plant, setup, road friction, driver, output stride and the controller state as it was before
+    the run (a deep copy: the loop writes into it)."""
+    execute = importlib.import_module("esp_cli.suites.execute")
+    original = execute.simulate_setup
+    calls: list[tuple] = []
+
+    def capture(plant, setup, mu, driver, out_every, esp=None):
+        if threading.current_thread().name != "esp-warm-up":  # the step loop's load: no run
+            calls.append((plant, copy.deepcopy(setup), mu, driver, out_every, copy.deepcopy(esp)))
+        return original(plant, setup, mu, driver, out_every, esp)
+
+    execute.simulate_setup = capture
+    try:
+        timed(suite, folder, 1)
+    finally:
+        execute.simulate_setup = original
+    return calls
+
+
+def pure_simulation(calls: list[tuple]) -> float:
+    """Seconds the compiled step loop takes for ``calls`` (each on a fresh copy of its captured
+    setup and controller state, the copies made before the clock starts)."""
+    from esp_cli.suites.execute import simulate_setup
+
+    fresh = [(p, copy.deepcopy(su), mu, d, k, copy.deepcopy(e)) for p, su, mu, d, k, e in calls]
+    t0 = time.perf_counter()
+    for plant, setup, mu, driver, out_every, esp in fresh:
+        simulate_setup(plant, setup, mu, driver, out_every, esp)
+    return time.perf_counter() - t0
 
 
 def _burn(n: int) -> int:
@@ -80,21 +122,31 @@ def main() -> None:
         suite = folder / "suite.yaml"
         suite.write_text(yaml.safe_dump(SUITE))
         _, count = timed(suite, folder / "warm", 1)  # compilation or cache load, table
-        reps = []  # (machine capacity, 1-process wall, N-process wall)
+        calls = captured_simulations(suite, folder / "capture")
+        assert len(calls) == count, (len(calls), count)
+        reps = []  # (machine capacity, 1-process wall, N-process wall, pure simulation)
         for k in range(args.runs):
             capacity = machine_speedup(args.jobs)
+            pure = pure_simulation(calls)
             one, n1 = timed(suite, folder / "one", 1)
             many, n2 = timed(suite, folder / "many", args.jobs)
             assert n1 == n2 == count
-            reps.append((capacity, one, many))
+            reps.append((capacity, one, many, pure))
             print(
-                f"  rep {k}: 1 process {one:.2f} s ({count / one:.1f} runs/s), {args.jobs} processes {many:.2f} s "
+                f"  rep {k}: pure simulation {pure:.2f} s ({count / pure:.1f} runs/s); 1 process {one:.2f} s "
+                f"({count / one:.1f} runs/s, {pure / one:.0%} of it), {args.jobs} processes {many:.2f} s "
                 f"({count / many:.1f} runs/s): {one / many:.2f}x; the machine's own {capacity:.2f}x"
             )
     one = statistics.median(r[1] for r in reps)
     many = statistics.median(r[2] for r in reps)
+    pure = statistics.median(r[3] for r in reps)
     print(f"{count} runs; medians of {args.runs}:")
+    print(f"  pure simulation (the step loop alone, same setups): {pure:.2f} s, {count / pure:.1f} runs/s")
     print(f"  1 process:   {one:.2f} s, {count / one:.1f} runs/s")
+    print(
+        f"  1-process suite throughput / pure simulation: {statistics.median(r[3] / r[1] for r in reps):.0%} "
+        f"(median of the reps' ratios)  [target >= 85 %]; overhead {(one - pure) / count * 1e3:.1f} ms a run"
+    )
     print(f"  {args.jobs} processes: {many:.2f} s, {count / many:.1f} runs/s")
     print(
         f"  speed-up {statistics.median(r[1] / r[2] for r in reps):.2f}x (median of the reps' ratios)"
