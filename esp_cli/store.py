@@ -748,40 +748,69 @@ def _run_table(row: Mapping[str, Any]) -> pa.Table:
     return pa.Table.from_arrays(arrays, schema=schema)
 
 
-def _timeseries_table(run_id: str, frame: pd.DataFrame) -> pa.Table:
-    """The timeseries table: run_id, the required signals in order, then the caller's extras."""
-    missing = [c for c in TIMESERIES_REQUIRED if c not in frame.columns]
+def _timeseries_schema(names: tuple[str, ...]) -> pa.Schema:
+    """The timeseries schema of these columns (run_id first): string, bool for a flag, else float64,
+    with units (:func:`_with_units`); cached, keyed also by the units the columns have now (a unit
+    registered later gives a new schema)."""
+    key = (names, tuple(TIMESERIES_UNITS.get(n) for n in names))
+    schema = _TS_SCHEMAS.get(key)
+    if schema is None:
+        types = [pa.string(), *(pa.bool_() if n in BOOL_SIGNALS else pa.float64() for n in names[1:])]
+        schema = _with_units(pa.schema(list(zip(names, types, strict=True))), "timeseries")
+        if len(_TS_SCHEMAS) >= 64:
+            _TS_SCHEMAS.clear()
+        _TS_SCHEMAS[key] = schema
+    return schema
+
+
+_TS_SCHEMAS: dict[tuple, pa.Schema] = {}
+
+
+def _timeseries_table(run_id: str, frame: pd.DataFrame | Mapping[str, Any]) -> pa.Table:
+    """The timeseries table: run_id, the required signals in order, then the caller's extras.
+
+    ``frame`` is a DataFrame or a mapping of column name to 1-D array (all of one length; its
+    ``run_id``, if any, an array or a str): the same table from the same columns. A mapping skips
+    pandas' per-column lookups (about 30 us a column: 2 ms a run for the 70 columns of a run)."""
+    is_mapping = isinstance(frame, Mapping)
+    columns = list(frame.keys()) if is_mapping else list(frame.columns)
+    missing = [c for c in TIMESERIES_REQUIRED if c not in columns]
     if missing:
         raise ValueError(f"timeseries of run {run_id!r} lacks {', '.join(missing)}")
-    if frame.columns.duplicated().any():
+    if not is_mapping and frame.columns.duplicated().any():
         raise ValueError(f"timeseries of run {run_id!r} has duplicate columns")
-    if "run_id" in frame.columns and not (frame["run_id"].astype(str) == run_id).all():
-        raise ValueError(f"timeseries run_id column disagrees with the row's run_id {run_id!r}")
-    names = [
-        "run_id",
-        *TIMESERIES_REQUIRED,
-        *(c for c in frame.columns if c not in TIMESERIES_REQUIRED and c != "run_id"),
-    ]
-    arrays = [pa.array(np.full(len(frame), run_id, dtype=object), type=pa.string())]
-    for name in names[1:]:
+    required = set(TIMESERIES_REQUIRED)
+    for name in columns:
         if not isinstance(name, str):
             raise ValueError(f"timeseries column name {name!r} is not a string")
+    names = ("run_id", *TIMESERIES_REQUIRED, *(c for c in columns if c not in required and c != "run_id"))
+    rows = len(frame) if not is_mapping else len(np.asarray(frame["t"]))
+    if "run_id" in columns:
+        given = frame["run_id"]
+        if is_mapping and isinstance(given, str):
+            given = [given] * rows
+        given = np.asarray(given, dtype=object) if is_mapping else given.astype(str)
+        if len(given) != rows or not (given == run_id).all():
+            raise ValueError(f"timeseries run_id column disagrees with the row's run_id {run_id!r}")
+    # the run's id on every row: one string taken n times (as fast as Arrow builds it)
+    arrays = [pa.array([run_id], type=pa.string()).take(np.zeros(rows, dtype=np.int64))]
+    for name in names[1:]:
         col = frame[name]
         try:
             if name in BOOL_SIGNALS:
-                values = col.to_numpy(dtype=float)
+                values = np.asarray(col, dtype=float) if is_mapping else col.to_numpy(dtype=float)
                 if not np.isfinite(values).all():
                     raise ValueError("not finite")
                 arrays.append(pa.array(values != 0.0, type=pa.bool_()))
             else:
-                arrays.append(pa.array(col.to_numpy(dtype=np.float64), type=pa.float64()))
+                values = np.asarray(col, dtype=np.float64) if is_mapping else col.to_numpy(dtype=np.float64)
+                arrays.append(pa.array(values, type=pa.float64()))
         except (TypeError, ValueError) as exc:
             kind = "a finite flag" if name in BOOL_SIGNALS else "float"
             raise ValueError(f"timeseries column {name!r} of run {run_id!r} is not {kind}: {exc}") from None
-    types = [a.type for a in arrays]
-    return pa.Table.from_arrays(
-        arrays, schema=_with_units(pa.schema(list(zip(names, types, strict=True))), "timeseries")
-    )
+        if len(arrays[-1]) != rows:
+            raise ValueError(f"timeseries column {name!r} of run {run_id!r} has {len(arrays[-1])} rows, not {rows}")
+    return pa.Table.from_arrays(arrays, schema=_timeseries_schema(names))
 
 
 def durable() -> bool:
@@ -849,14 +878,15 @@ def _with_value(table: pa.Table, name: str, value: Any) -> pa.Table:
     return table.set_column(index, field, pa.array([value], type=field.type))
 
 
-def write_run(store: Path | str, row: Mapping[str, Any], timeseries: pd.DataFrame) -> None:
+def write_run(store: Path | str, row: Mapping[str, Any], timeseries: pd.DataFrame | Mapping[str, Any]) -> None:
     """Store one run atomically: its timeseries, then its runs row (replacing an earlier one).
 
     ``row`` maps RUN_COLUMNS names to values; it needs ``run_id``, ``maneuver``, ``vehicle``,
     ``variant`` and ``status``; any other column may be omitted (null). ``created_utc`` defaults
     to now, ``tool_version`` to this package's version; ``config_json`` may be a str of JSON or a
     mapping (dumped with sorted keys). NaN is stored as NaN, not null. ``timeseries`` needs the
-    TIMESERIES_REQUIRED columns; other columns are stored as float64; its index is dropped.
+    TIMESERIES_REQUIRED columns; other columns are stored as float64; its index is dropped. It may
+    also be a mapping of column name to 1-D array, in the frame's column order (the same file).
     ``timeseries_bytes`` and ``timeseries_sha256`` are always those of the file written here
     (any value in ``row`` is replaced): :func:`stored_run` checks the file against them.
 

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 
 from .. import __version__, metrics, sensors, store
 from ..characteristics import single_track
@@ -156,7 +157,8 @@ class Context:
             records, code, esp_records = simulate_setup(
                 self.plant, setup, spec.maneuver.road.mu, driver, out_every, esp
             )
-            ts = to_timeseries(records, run, esp_records)
+            columns = timeseries_columns(records, esp_records)
+            ts = frame_of(columns, run)
             status = run_status(code, ts, setup)
             row = _row(spec, self.vehicle, run, status, details, config)
             row.update(metrics.general_metrics(ts))
@@ -172,10 +174,11 @@ class Context:
                 row["config_json"] = json.dumps(config, sort_keys=True, default=float)
             row.update(computed)
         except (ArithmeticError, ValueError, IndexError) as exc:  # a run that cannot be evaluated
-            ts = to_timeseries(np.zeros((0, s.N_SENSOR)), run)
+            columns = timeseries_columns(np.zeros((0, s.N_SENSOR)))
+            ts = frame_of(columns, run)
             row = _row(spec, self.vehicle, run, "failed", details, config | {"error": str(exc)})
         if self.store_dir is not None:
-            store.write_run(self.store_dir, row, ts)
+            store.write_run(self.store_dir, row, columns)  # the frame's columns, without pandas' lookups
         if on_run is not None:
             on_run(row, False)
         return RunResult(row, ts)
@@ -323,26 +326,46 @@ def simulate_setup(plant, setup: Setup, mu: float, driver: DriverParams, out_eve
     return records[:count], status, esp.records[:count] if esp.every > 0 else None
 
 
+_NO_ESP_SIGNALS = ("yaw_rate_des", "beta_des", "m_control", "v_ref", "beta_est", "mu_est", "esp_fault")
+
+
+def timeseries_columns(records: np.ndarray, esp_records: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Sensor records (and the controller's outputs) as the store's timeseries columns (DESIGN.md
+    §7) without ``run_id``, in :func:`to_timeseries`' order: name -> a contiguous, read-only 1-D
+    array (read-only: the metrics see, and the store writes, the very numbers the loop recorded)."""
+    signals = np.ascontiguousarray(np.asarray(records, dtype=np.float64).T)  # a contiguous row per signal
+    columns = dict(zip(s.SENSOR_NAMES, signals, strict=True))
+    limit = columns["engine_torque_limit"]
+    columns["engine_torque_limit"] = np.where(limit >= NO_TORQUE_LIMIT_NM * 0.5, np.nan, limit)
+    rows = signals.shape[1]
+    if esp_records is None:  # no ESP in variant 'none'
+        nan = np.full(rows, np.nan)
+        for name in _NO_ESP_SIGNALS:
+            columns[name] = nan
+        columns["esp_active"] = np.zeros(rows, dtype=bool)
+    else:
+        outputs = np.ascontiguousarray(esp_records.T)
+        for name, k in zip(
+            _NO_ESP_SIGNALS, (O_R_DES, O_BETA_DES, O_M, O_V_REF, O_BETA_EST, O_MU_EST, O_FAULT), strict=True
+        ):
+            columns[name] = outputs[k]
+        columns["esp_active"] = np.nan_to_num(outputs[O_ACTIVE]) > 0.5
+    for values in columns.values():
+        values.flags.writeable = False
+    return columns
+
+
+def frame_of(columns: dict[str, np.ndarray], run: str) -> pd.DataFrame:
+    """The timeseries frame of :func:`timeseries_columns`' columns: ``run_id`` first, the columns
+    as they are (not copied)."""
+    rows = len(columns["t"])
+    run_ids = pd.array(pa.array([run], type=pa.string()).take(np.zeros(rows, dtype=np.int64)), dtype="str")
+    return pd.DataFrame({"run_id": run_ids, **columns}, copy=False)
+
+
 def to_timeseries(records: np.ndarray, run: str, esp_records: np.ndarray | None = None) -> pd.DataFrame:
     """Sensor records (and the controller's outputs) as the store's timeseries frame (DESIGN.md §7)."""
-    frame = pd.DataFrame(records, columns=list(s.SENSOR_NAMES))
-    limit = frame["engine_torque_limit"].to_numpy()
-    frame["engine_torque_limit"] = np.where(limit >= NO_TORQUE_LIMIT_NM * 0.5, np.nan, limit)
-    if esp_records is None:  # no ESP in variant 'none'
-        for name in ("yaw_rate_des", "beta_des", "m_control", "v_ref", "beta_est", "mu_est", "esp_fault"):
-            frame[name] = np.nan
-        frame["esp_active"] = False
-    else:
-        frame["yaw_rate_des"] = esp_records[:, O_R_DES]
-        frame["beta_des"] = esp_records[:, O_BETA_DES]
-        frame["m_control"] = esp_records[:, O_M]
-        frame["v_ref"] = esp_records[:, O_V_REF]
-        frame["beta_est"] = esp_records[:, O_BETA_EST]
-        frame["mu_est"] = esp_records[:, O_MU_EST]
-        frame["esp_fault"] = esp_records[:, O_FAULT]
-        frame["esp_active"] = np.nan_to_num(esp_records[:, O_ACTIVE]) > 0.5
-    frame.insert(0, "run_id", run)
-    return frame
+    return frame_of(timeseries_columns(records, esp_records), run)
 
 
 def esp_metrics(ts: pd.DataFrame, vehicle, plant, v_ch: float) -> dict:
