@@ -362,6 +362,7 @@ def lane_change_metrics(
     body_width: float,
     body_centre_ahead: float,
     path_heading: PathFunction | None = None,
+    hit_spans: Sequence[tuple[Any, str, float, float]] | None = None,
 ) -> Metrics:
     """ISO 3888-1/-2 lane-change metrics (STANDARDS §2).
 
@@ -377,10 +378,13 @@ def lane_change_metrics(
 
     ``centre_line`` maps x (m) to the reference path's y (m). The status uses
     ``path_heading`` (x -> rad); None [U] takes the centre line's tangent,
-    atan(d centre_line / dx) by a central difference over ±1 mm."""
+    atan(d centre_line / dx) by a central difference over ±1 mm. ``hit_spans``: the
+    :func:`cone_hit_spans` of the same arguments where the caller has them (not computed twice)."""
     x, y, t, v = _col(ts, "x"), _col(ts, "y"), _col(ts, "t"), _col(ts, "v")
     heading = centre_line_heading(centre_line) if path_heading is None else path_heading
-    hits = len(cone_hit_boundaries(ts, gates, body_length, body_width, body_centre_ahead))
+    if hit_spans is None:
+        hit_spans = cone_hit_spans(ts, gates, body_length, body_width, body_centre_ahead)
+    hits = len(hit_spans)
     course_start = min(g.x_start for g in gates)
     course_end = max(g.x_end for g in gates)
     inside = (x >= course_start) & (x <= course_end)

@@ -741,11 +741,11 @@ def _run_table(row: Mapping[str, Any]) -> pa.Table:
     _check_run_id(values["run_id"])
     if values["status"] not in STATUSES:
         raise ValueError(f"run status {values['status']!r} is not one of {', '.join(STATUSES)}")
-    arrays = [pa.array([_coerce(k, values.get(k), typ)], type=typ) for k, typ in RUN_COLUMNS.items()]
+    coerced = {k: _coerce(k, values.get(k), typ) for k, typ in RUN_COLUMNS.items()}
     schema = RUN_SCHEMA
     if not all(f.metadata for f in schema):  # a type's labels registered after its columns
         schema = _with_units(schema, "runs")
-    return pa.Table.from_arrays(arrays, schema=schema)
+    return pa.Table.from_pylist([coerced], schema=schema)  # one call, not one array per column
 
 
 def _timeseries_schema(names: tuple[str, ...]) -> pa.Schema:

@@ -241,16 +241,17 @@ def run_suite(
         todo = [k for k in range(len(specs)) if k not in found]
         outcomes: dict[int, list[tuple[dict, bool]]] = {}
         if todo:
-            from .execute import table_digest
+            from .execute import shared_preparation, table_digest
 
             for k in todo:  # read-only table files are made before the workers start
                 table_digest(specs[k])
             for k in todo:  # known now that its table exists (and after --force, for the next run)
                 keys[k] = keys[k] or spec_key(specs[k])
-            if scheduler is None:
-                prepare_step_loop([specs[k] for k in todo], progress)  # before the workers fork: they inherit it
-            bar = Progress([registry.expected_runs(specs[k]) for k in todo], progress)
-            blocks = run_all(execute_rows, [(specs[k], store_dir, force) for k in todo], jobs, scheduler, bar)
+            with shared_preparation():  # each car and controller built once (per worker), not per spec
+                if scheduler is None:
+                    prepare_step_loop([specs[k] for k in todo], progress)  # before the workers fork: they inherit it
+                bar = Progress([registry.expected_runs(specs[k]) for k in todo], progress)
+                blocks = run_all(execute_rows, [(specs[k], store_dir, force) for k in todo], jobs, scheduler, bar)
             outcomes = dict(zip(todo, blocks, strict=True))
             for k, block in outcomes.items():  # every run returned is stored whole (written or checked)
                 index.learn([row["run_id"] for row, _ in block], keys[k], getattr(block, "entries", None))

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -199,15 +200,60 @@ def table_digest(spec: RunSpec) -> str | None:
     return vehicles.file_digest(table_file(spec.vehicle_file, vehicle))
 
 
-def prepare(spec: RunSpec, store_dir: Path | None, force: bool = False) -> Context:
-    """Everything a specification's runs share, computed once."""
+# While a suite runs (:func:`shared_preparation`): what its specifications share, by _share_key.
+_SHARED: dict | None = None
+
+
+@contextmanager
+def shared_preparation() -> Iterator[None]:
+    """Within it, :func:`prepare` builds the cars, the fingerprint, the table digest and the
+    controller once per vehicle file, Monte Carlo sample, variant and esp overrides, not once per
+    specification (a grid of 100 maneuvers on one car with 4 variants: 4 times, not 100). Inside,
+    the vehicle and table files are not looked at again: a suite reads them at its start (its
+    specifications' keys, :func:`esp_cli.suites.stored.spec_key`) and a file changed during it
+    makes a new key next time. Worker processes forked inside inherit it (and what it holds)."""
+    global _SHARED
+    outer = _SHARED
+    _SHARED = {} if outer is None else outer
+    try:
+        yield
+    finally:
+        _SHARED = outer
+
+
+def _share_key(spec: RunSpec) -> tuple | None:
+    """What :func:`_shared_parts` depends on; None when it cannot be a key (an unhashable override)."""
+    key = (str(spec.vehicle_file), spec.vehicle_overrides, spec.variant, spec.esp_overrides)
+    try:
+        hash(key)
+    except TypeError:
+        return None
+    return key
+
+
+def _shared_parts(spec: RunSpec) -> tuple:
     vehicle, plant = vehicles.vehicle_for(spec.vehicle_file, spec.vehicle_overrides)
     esp_vehicle, esp_plant = vehicles.controller_vehicle(spec.vehicle_file, spec.vehicle_overrides)
     fingerprint = vehicles.fingerprint(spec.vehicle_file, spec.vehicle_overrides)
     vehicle_print = vehicles.without_esp(fingerprint) if spec.variant == "none" else fingerprint
-    ctx = Context(spec, vehicle, plant, esp_vehicle, esp_plant, store_dir, force, vehicle_print, table_digest(spec))
+    controller, record = (None, None)
     if spec.variant != "none":
-        ctx.controller, ctx.esp_record = build_controller(spec, esp_vehicle, esp_plant, vehicle)
+        controller, record = build_controller(spec, esp_vehicle, esp_plant, vehicle)
+    return vehicle, plant, esp_vehicle, esp_plant, vehicle_print, table_digest(spec), controller, record
+
+
+def prepare(spec: RunSpec, store_dir: Path | None, force: bool = False) -> Context:
+    """Everything a specification's runs share, computed once (once per suite within
+    :func:`shared_preparation`)."""
+    key = _share_key(spec) if _SHARED is not None else None
+    parts = _SHARED.get(key) if key is not None else None
+    if parts is None:
+        parts = _shared_parts(spec)
+        if key is not None:
+            _SHARED[key] = parts
+    vehicle, plant, esp_vehicle, esp_plant, vehicle_print, digest, controller, record = parts
+    ctx = Context(spec, vehicle, plant, esp_vehicle, esp_plant, store_dir, force, vehicle_print, digest)
+    ctx.controller, ctx.esp_record = controller, record
     return ctx
 
 

@@ -125,13 +125,15 @@ def _one(ctx, side: float, details: dict):
     ahead = 0.5 * (body.cg_to_front_axle - body.cg_to_rear_axle)  # body centre at mid-wheelbase (estimate)
 
     def compute(ts, status):
-        out = metrics.lane_change_metrics(ts, layout.gates, layout.centre_line, body.length, body.width, ahead)
+        spans = metrics.cone_hit_spans(ts, layout.gates, body.length, body.width, ahead)
+        out = metrics.lane_change_metrics(
+            ts, layout.gates, layout.centre_line, body.length, body.width, ahead, hit_spans=spans
+        )
         out["course_passed"] = bool(out["cone_hits"] == 0 and status == "ok")
         x = ts["x"].to_numpy()
         inside = (x >= 0.0) & (x <= layout.length) & (ts["v"].to_numpy() > 2.0)
         beta = np.abs(ts["beta"].to_numpy()[inside])
         out["max_abs_beta_course_deg"] = math.degrees(float(beta.max())) if beta.size else None
-        spans = metrics.cone_hit_spans(ts, layout.gates, body.length, body.width, ahead)
         out["annotations"] = {"cone_hits": [[section, side, x0, x1] for section, side, x0, x1 in spans]}
         return out
 
