@@ -449,7 +449,8 @@ def esp_metrics(ts: pd.DataFrame, vehicle, plant, v_ch: float) -> dict:
     outside = moving & (
         (np.abs(ts["beta"].to_numpy()) > STABLE_BETA) | (np.abs(ts["yaw_rate"].to_numpy() - r_ref) > STABLE_YAW_ERROR)
     )
-    abs_active = ts[["abs_fl", "abs_fr", "abs_rl", "abs_rr"]].to_numpy().max(axis=1) > 0.5
+    # the four wheels' flags column by column: a frame of the four costs pandas 50 times as much
+    abs_active = np.maximum.reduce([ts[f"abs_{w}"].to_numpy() for w in ("fl", "fr", "rl", "rr")]) > 0.5
     limit = ts["engine_torque_limit"].to_numpy()
     m = ts["m_control"].to_numpy()
     active = ts["esp_active"].to_numpy()
