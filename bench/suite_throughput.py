@@ -45,13 +45,14 @@ SUITE = {
 }
 
 
-def timed(suite: Path, folder: Path, jobs: int) -> tuple[float, int]:
+def timed(suite: Path, folder: Path, jobs: int) -> tuple[float, int, float]:
+    """Wall seconds, runs, and this process's CPU seconds (all of the work with ``jobs=1``)."""
     shutil.rmtree(folder, ignore_errors=True)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     lines = suites.run_target(suite, None, None, folder, False, jobs=jobs)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     count = int(lines[0].split(" runs")[0])
-    return wall, count
+    return wall, count, cpu
 
 
 def captured_simulations(suite: Path, folder: Path) -> list[tuple]:
@@ -75,16 +76,16 @@ def captured_simulations(suite: Path, folder: Path) -> list[tuple]:
     return calls
 
 
-def pure_simulation(calls: list[tuple]) -> float:
-    """Seconds the compiled step loop takes for ``calls`` (each on a fresh copy of its captured
-    setup and controller state, the copies made before the clock starts)."""
+def pure_simulation(calls: list[tuple]) -> tuple[float, float]:
+    """Wall and CPU seconds the compiled step loop takes for ``calls`` (each on a fresh copy of its
+    captured setup and controller state, the copies made before the clock starts)."""
     from esp_cli.suites.execute import simulate_setup
 
     fresh = [(p, copy.deepcopy(su), mu, d, k, copy.deepcopy(e)) for p, su, mu, d, k, e in calls]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for plant, setup, mu, driver, out_every, esp in fresh:
         simulate_setup(plant, setup, mu, driver, out_every, esp)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
 def _burn(n: int) -> int:
@@ -121,20 +122,24 @@ def main() -> None:
         folder = Path(tmp)
         suite = folder / "suite.yaml"
         suite.write_text(yaml.safe_dump(SUITE))
-        _, count = timed(suite, folder / "warm", 1)  # compilation or cache load, table
+        _, count, _ = timed(suite, folder / "warm", 1)  # compilation or cache load, table
         calls = captured_simulations(suite, folder / "capture")
         assert len(calls) == count, (len(calls), count)
-        reps = []  # (machine capacity, 1-process wall, N-process wall, pure simulation)
+        # (machine capacity, 1-process wall, N-process wall, pure simulation wall, and CPU seconds of
+        # the pure simulation and of the 1-process suite: on a machine other work shares, the CPU
+        # ratio is the steadier one)
+        reps = []
         for k in range(args.runs):
             capacity = machine_speedup(args.jobs)
-            pure = pure_simulation(calls)
-            one, n1 = timed(suite, folder / "one", 1)
-            many, n2 = timed(suite, folder / "many", args.jobs)
+            pure, pure_cpu = pure_simulation(calls)
+            one, n1, one_cpu = timed(suite, folder / "one", 1)
+            many, n2, _ = timed(suite, folder / "many", args.jobs)
             assert n1 == n2 == count
-            reps.append((capacity, one, many, pure))
+            reps.append((capacity, one, many, pure, pure_cpu, one_cpu))
             print(
                 f"  rep {k}: pure simulation {pure:.2f} s ({count / pure:.1f} runs/s); 1 process {one:.2f} s "
-                f"({count / one:.1f} runs/s, {pure / one:.0%} of it), {args.jobs} processes {many:.2f} s "
+                f"({count / one:.1f} runs/s, {pure / one:.0%} of it; CPU {pure_cpu / one_cpu:.0%}), "
+                f"{args.jobs} processes {many:.2f} s "
                 f"({count / many:.1f} runs/s): {one / many:.2f}x; the machine's own {capacity:.2f}x"
             )
     one = statistics.median(r[1] for r in reps)
@@ -147,6 +152,9 @@ def main() -> None:
         f"  1-process suite throughput / pure simulation: {statistics.median(r[3] / r[1] for r in reps):.0%} "
         f"(median of the reps' ratios)  [target >= 85 %]; overhead {(one - pure) / count * 1e3:.1f} ms a run"
     )
+    cpu = statistics.median(r[4] / r[5] for r in reps)
+    overhead_cpu = statistics.median((r[5] - r[4]) / count * 1e3 for r in reps)
+    print(f"  the same in this process's CPU time: {cpu:.0%}; overhead {overhead_cpu:.1f} CPU ms a run")
     print(f"  {args.jobs} processes: {many:.2f} s, {count / many:.1f} runs/s")
     print(
         f"  speed-up {statistics.median(r[1] / r[2] for r in reps):.2f}x (median of the reps' ratios)"

@@ -1,0 +1,156 @@
+"""The suite's fast paths give what the plain ones give: a timeseries written from its columns is
+the file written from its frame, byte for byte; the columns are the frame DESIGN §7 describes; the
+cars and controllers a suite shares give the same runs; the lane change's cone hits computed once
+are the ones computed twice."""
+
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+from conftest import BMW
+from esp_cli import metrics, store, suites
+from esp_cli.bundled import bundled_dir
+from esp_cli.constants import NO_TORQUE_LIMIT_NM
+from esp_cli.contract import (
+    N_CTRL_OUT,
+    O_ACTIVE,
+    O_BETA_DES,
+    O_BETA_EST,
+    O_FAULT,
+    O_M,
+    O_MU_EST,
+    O_R_DES,
+    O_V_REF,
+    SENSOR_NAMES,
+)
+
+execute = importlib.import_module("esp_cli.suites.execute")
+MANEUVERS = bundled_dir("maneuvers")
+ROW = {"run_id": "r1", "maneuver": "m", "vehicle": "v", "variant": "direct", "status": "ok"}
+
+
+def _records(rows: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sensor records and controller outputs as a run makes them: any floats, the torque limit at
+    'none' on some rows, the ESP active on some."""
+    rng = np.random.default_rng(seed)
+    records = rng.normal(size=(rows, len(SENSOR_NAMES)))
+    records[::3, SENSOR_NAMES.index("engine_torque_limit")] = NO_TORQUE_LIMIT_NM
+    esp = rng.normal(size=(rows, N_CTRL_OUT))
+    esp[:, O_ACTIVE] = rng.integers(0, 2, rows)
+    esp[1, O_ACTIVE] = np.nan  # before the first sample: no flag yet
+    return records, esp
+
+
+def _frame_by_hand(records: np.ndarray, run: str, esp: np.ndarray | None) -> pd.DataFrame:
+    """The timeseries frame of DESIGN §7 as the suite built it before (column by column)."""
+    frame = pd.DataFrame(records, columns=list(SENSOR_NAMES))
+    limit = frame["engine_torque_limit"].to_numpy()
+    frame["engine_torque_limit"] = np.where(limit >= NO_TORQUE_LIMIT_NM * 0.5, np.nan, limit)
+    outputs = {"yaw_rate_des": O_R_DES, "beta_des": O_BETA_DES, "m_control": O_M, "v_ref": O_V_REF}
+    outputs |= {"beta_est": O_BETA_EST, "mu_est": O_MU_EST, "esp_fault": O_FAULT}
+    for name, k in outputs.items():
+        frame[name] = np.nan if esp is None else esp[:, k]
+    frame["esp_active"] = False if esp is None else np.nan_to_num(esp[:, O_ACTIVE]) > 0.5
+    frame.insert(0, "run_id", run)
+    return frame
+
+
+@pytest.mark.parametrize("with_esp", [True, False])
+def test_timeseries_columns_are_the_frame_of_design_7(with_esp):
+    records, esp = _records(57, 1)
+    esp = esp if with_esp else None
+    expected = _frame_by_hand(records, "r1", esp)
+    frame = execute.to_timeseries(records, "r1", esp)
+    pd.testing.assert_frame_equal(frame, expected)
+    columns = execute.timeseries_columns(records, esp)
+    assert list(columns) == list(expected.columns[1:])
+    assert all(not c.flags.writeable for c in columns.values())  # what the metrics saw is what is stored
+    with pytest.raises(ValueError):
+        columns["x"][0] = 1.0
+
+
+@pytest.mark.parametrize("with_esp", [True, False])
+def test_a_timeseries_written_from_its_columns_is_the_file_written_from_its_frame(tmp_path, with_esp):
+    records, esp = _records(211, 2)
+    esp = esp if with_esp else None
+    frame = _frame_by_hand(records, "r1", esp)
+    store.write_run(tmp_path / "a", ROW, frame)
+    store.write_run(tmp_path / "b", ROW, execute.timeseries_columns(records, esp))
+    a, b = (tmp_path / s / "timeseries" / "r1.parquet" for s in ("a", "b"))
+    assert a.read_bytes() == b.read_bytes()
+    back = pq.read_table(b).to_pandas()
+    np.testing.assert_array_equal(back["x"].to_numpy(), records[:, SENSOR_NAMES.index("x")])
+    assert (back["run_id"] == "r1").all()
+    assert store.has_run(tmp_path / "b", "r1")
+    assert store.read_run(tmp_path / "b", "r1")["timeseries_bytes"] == a.stat().st_size
+
+
+def test_a_mapping_of_columns_is_checked_as_a_frame_is(tmp_path):
+    records, esp = _records(20, 3)
+    columns = execute.timeseries_columns(records, esp)
+    with pytest.raises(ValueError, match="lacks beta"):
+        store.write_run(tmp_path, ROW, {k: v for k, v in columns.items() if k != "beta"})
+    with pytest.raises(ValueError, match="disagrees"):
+        store.write_run(tmp_path, ROW, {"run_id": "other", **columns})
+    with pytest.raises(ValueError, match="rows"):
+        store.write_run(tmp_path, ROW, {**columns, "x": columns["x"][:-1]})
+    with pytest.raises(ValueError, match="not float"):
+        store.write_run(tmp_path, ROW, {**columns, "x": np.array(["a"] * 20)})
+    assert not (tmp_path / "runs").exists() or not list((tmp_path / "runs").iterdir())  # nothing half written
+    store.write_run(tmp_path, ROW, {"run_id": "r1", **columns})  # its own id, as a str, is fine
+    assert store.has_run(tmp_path, "r1")
+
+
+def _spec(name: str, variant: str, **updates) -> suites.RunSpec:
+    maneuver = suites.load_maneuver(MANEUVERS / name)
+    return suites.RunSpec(BMW, maneuver.model_copy(update=updates), MANEUVERS / name, variant)
+
+
+def test_shared_preparation_builds_a_car_and_controller_once_and_changes_no_run(monkeypatch):
+    specs = [_spec("iso3888_1_100kmh.yaml", "duisburg", speed=v) for v in (20.0, 25.0)]
+    specs.append(_spec("iso3888_1_100kmh.yaml", "none"))
+    built = []
+    original = execute.build_controller
+    monkeypatch.setattr(execute, "build_controller", lambda *a: built.append(a[0].variant) or original(*a))
+    alone = [execute.prepare(spec, None) for spec in specs]
+    assert built == ["duisburg", "duisburg"]  # outside: once per specification
+    built.clear()
+    with execute.shared_preparation():
+        shared = [execute.prepare(spec, None) for spec in specs]
+        with execute.shared_preparation():  # nested: the same cache
+            again = execute.prepare(specs[0], None)
+    assert built == ["duisburg"]
+    assert shared[0].controller is shared[1].controller is again.controller
+    assert shared[2].controller is None and shared[2].vehicle_print == alone[2].vehicle_print
+    for a, b in zip(alone, shared, strict=True):
+        assert a.vehicle_print == b.vehicle_print and a.esp_record == b.esp_record
+        assert a.table_digest == b.table_digest
+    assert execute._SHARED is None  # noqa: SLF001 - nothing cached after the suite
+    # the run ids are those computed from the files directly (spec_run_id reads the fingerprint itself)
+    ids = [
+        execute.run_id(spec, {}, ctx.vehicle_print, ctx.table_digest) for spec, ctx in zip(specs, shared, strict=True)
+    ]
+    assert ids == [suites.spec_run_id(spec, {}) for spec in specs]
+
+
+def test_lane_change_metrics_take_the_cone_hits_computed_before():
+    from esp_cli.maneuvers.types import lane_change
+
+    spec = _spec("iso3888_1_100kmh.yaml", "none")
+    ctx = execute.prepare(spec, None)
+    setup = lane_change.setup(spec.maneuver, ctx.vehicle, ctx.plant, 1.0)
+    layout = setup.extra["course"]
+    driver = execute.driver_params(spec, ctx.vehicle, ctx.plant)
+    records, _, _ = execute.simulate_setup(ctx.plant, setup, spec.maneuver.road.mu, driver, 10)
+    ts = execute.to_timeseries(records, "r")
+    body = ctx.vehicle.geometry
+    args = (ts, layout.gates, layout.centre_line, body.length, body.width, 0.1)
+    spans = metrics.cone_hit_spans(ts, layout.gates, body.length, body.width, 0.1)
+    assert spans  # the car without ESP at 100 km/h hits cones: the count is not trivially 0
+    assert metrics.lane_change_metrics(*args, hit_spans=spans) == metrics.lane_change_metrics(*args)
+    assert metrics.lane_change_metrics(*args, hit_spans=[])["cone_hits"] == 0  # it is what is used
