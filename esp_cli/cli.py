@@ -338,9 +338,11 @@ def run(
         width = shutil.get_terminal_size((100, 24)).columns
         overrides = ()
         if esp_params is not None:
-            from .tune import read_esp_params
+            from .tune import esp_params_warnings, read_esp_params
 
             overrides = read_esp_params(esp_params)
+            for warning in esp_params_warnings(path, vehicle, esp, esp_params):
+                typer.echo(f"warning: {warning}", err=True)
         for line in run_target(
             path, vehicle, esp, store, force, jobs or default_jobs(), show, scheduler, kpi, width, overrides, esp_params
         ):

@@ -24,14 +24,20 @@ inside the schema's range. A tuning spec (YAML) narrows or changes them::
       beta: 1.0
       pressure: 0.25
 
-A bound the schema refuses (a field's gt/le, a rule of the section) is an InputError naming the
-file, the parameter and its line.
+A bound the schema refuses (a field's gt/le, a rule of the section, a rule of the whole vehicle
+such as ``esp.p_max`` <= ``brakes.max_pressure``) is an InputError naming the file, the parameter
+and its line; so are bounds that exclude the vehicle file's value (the search starts from it, and
+the record's "before" is the file's own) and a field the file leaves to be derived (``None``, e.g.
+``characteristic_speed``: set it in the vehicle file to tune it). The default bounds are widened
+to hold the file's value where it lies outside them. A suite (training or validation) that sweeps
+a tuned parameter is refused, as ``esp run --esp-params`` refuses it, before the search.
 
 Objective
 ---------
 Computed from the runs rows of the training suite's ESP runs (every variant but ``none``; a series'
-SIS helper run left out), each term normalised by a stated scale so that 1 means "at the scale"
-and the weights mean something; J = sum of weight x term (:data:`DEFAULT_WEIGHTS`, :data:`SCALES`):
+SIS helper run left out but for ``failed`` and ``swd_fail``), each term normalised by a stated
+scale so that 1 means "at the scale" and the weights mean something; J = sum of weight x term
+(:data:`DEFAULT_WEIGHTS`, :data:`SCALES`):
 
 ==================  ===============================================================  ===========
 term                what (a mean over the ESP runs that have the figure)              scale
@@ -42,6 +48,7 @@ term                what (a mean over the ESP runs that have the figure)        
 ``swd_lateral``     max(0, 1.83 m - Y(BOS+1.07 s)) / 1.83 m, runs of amplitude       FMVSS 126 limit
                     >= 5 A (A the series' SIS amplitude)
 ``swd_fail``        share of sine-with-dwell series whose FMVSS 126 verdict fails    1
+                    (a series whose SIS found no A never runs: it fails)
 ``cones``           cone lines hit per lane-change run                              1 line
 ``deviation``       max lateral deviation from the centre line (m), lane changes     1 m
 ``pressure``        peak ESP brake pressure (bar)                                    150 bar (esp.p_max default)
@@ -49,13 +56,17 @@ term                what (a mean over the ESP runs that have the figure)        
 ``false``           share of judged ESP runs that false-activate (``metrics.         1
                     false_activations`` maneuvers, paired with ``none``: kpi.py)
 ``quiet_active``    ESP active time (s) in those maneuvers' ESP runs                 1 s
-``failed``          share of ESP runs ``failed`` or ``diverged`` (their other        x :data:`FAILED_PENALTY`
-                    figures left out); a candidate the schema refuses, or whose      (weight fixed)
-                    runs raise, scores :data:`FAILED_PENALTY` in all
+``failed``          number of ESP runs ``failed`` or ``diverged``, SIS helper runs   x :data:`FAILED_PENALTY`
+                    included (their other figures left out); a candidate the schema  (weight fixed)
+                    refuses, or whose runs raise, scores it once per ESP
+                    specification
 ==================  ===============================================================  ===========
 
 A term with no run to measure it (no lane change in the suite) is 0. A spun run is not a failure:
-its max |β| (tens of degrees) is its penalty.
+its max |β| (tens of degrees) is its penalty. The rule for failures: J = the weighted terms of the
+runs that did not fail + FAILED_PENALTY (1000) per failed run; the weighted terms stay far below
+1000 at the default weights (each is bounded by what a run can measure: max |β| <= 180° gives 36,
+the whole sum stays below ~100), so a candidate with a failed run scores worse than any without.
 
 Optimiser
 ---------
@@ -68,8 +79,11 @@ population at once: one batch of runs through the suite machinery
 (:func:`esp_cli.suites.command.run_specs`), run in parallel over ``--jobs`` processes. The vehicle
 file's own values are the first member of the first population (``x0``), so the result is never
 worse on the training suite than the file's. ``--budget`` is the most candidates evaluated:
-S = max(5, D x min(10, budget // (10 D))) members (D parameters), budget // S - 1 generations after
-the first; ``tol = 0``, so it stops only at the budget.
+S = max(5, D k) members (D parameters, k = min(10, max(1, budget // (10 D)))), budget // S - 1
+generations after the first, so S (1 + generations) <= budget; a budget below one population,
+max(5, D), is an InputError. ``tol = 0``, so it stops only at the budget. scipy maps each bound
+range to [0, 1] and refuses an x0 its rounding puts outside: a file value on a bound is handed to it
+moved inside by the last bits, and evaluated as the file's exact value.
 
 Runs and output
 ---------------
@@ -106,9 +120,12 @@ from .kpi import false_activations, judges_false_activations
 
 # ----------------------------------------------------------------------------- the objective
 
-#: A candidate the schema refuses or whose runs raise scores this; a failed or diverged run counts
-#: it times its share of the ESP runs (the ``failed`` term, weight fixed at 1).
-FAILED_PENALTY = 100.0
+#: Each failed or diverged ESP run (a series' SIS helper run included) adds this to J (the ``failed``
+#: term, weight fixed at 1); a candidate the schema refuses or whose runs raise scores it once per
+#: ESP specification of the suite. It exceeds the rest of J of any candidate without a failure at
+#: the default weights (each term is bounded by what a run can measure: max |β| <= 180° is 36,
+#: and the whole sum stays below ~100), so a candidate with a failed run loses to every one without.
+FAILED_PENALTY = 1000.0
 
 #: Each term's scale, in the unit of the figure it divides (module docstring).
 SCALES: dict[str, float] = {
@@ -160,12 +177,14 @@ def objective_terms(rows: Sequence[dict]) -> dict[str, float]:
     """The normalised terms (module docstring) of one parameter set's runs rows (its ESP runs and
     the ``none`` runs they are judged against)."""
     esp = [r for r in rows if r.get("variant") != "none" and r.get("maneuver_type") != "sis"]
+    helpers = [r for r in rows if r.get("variant") != "none" and r.get("maneuver_type") == "sis"]
     failed = [r for r in esp if r.get("status") in ("failed", "diverged")]
     good = [r for r in esp if r not in failed]
     terms = {name: 0.0 for name in SCALES}
-    if not esp:
+    failed_helpers = sum(r.get("status") in ("failed", "diverged") for r in helpers)
+    terms["failed"] = FAILED_PENALTY * (len(failed) + failed_helpers)
+    if not esp and not helpers:
         return terms
-    terms["failed"] = FAILED_PENALTY * len(failed) / len(esp)
 
     def figures(column: str, among: list[dict] | None = None) -> list[float]:
         return [x for r in (good if among is None else among) if (x := _num(r.get(column))) is not None]
@@ -193,6 +212,11 @@ def objective_terms(rows: Sequence[dict]) -> dict[str, float]:
     terms["swd_lateral"] = _mean(short)
     verdicts = {(r.get("vehicle_file"), r.get("variant"), r.get("series")): r.get("series_verdict") for r in swd}
     verdicts = {k: v for k, v in verdicts.items() if isinstance(v, str)}
+    from .maneuvers.types.sis import NO_A
+
+    for r in helpers:  # a series whose SIS found no A never ran its sine-with-dwell runs: it fails
+        if r.get("series_verdict") == NO_A:
+            verdicts[(r.get("vehicle_file"), r.get("variant"), r.get("series"), r.get("direction"))] = "fail"
     terms["swd_fail"] = sum(v != "pass" for v in verdicts.values()) / len(verdicts) if verdicts else 0.0
     lane = [r for r in good if _num(r.get("cone_hits")) is not None]
     terms["cones"] = _mean(figures("cone_hits", lane)) / SCALES["cones"]
@@ -270,8 +294,13 @@ def parse_name(name: str, esp: EspParams) -> str:
         from .config.vehicle import WeightNode
 
         return field_unit(WeightNode, [figure])
+    if name == "sample_time":  # a whole number of plant steps (esp.params.sample_steps): not a continuum
+        raise ValueError(
+            "'sample_time' is a multiple of the plant step, which differential evolution cannot search: "
+            "sweep it in the suite (a grid) instead"
+        )
     if name in ("weights", "estimator") or name not in EspParams.model_fields:
-        known = ", ".join(n for n in EspParams.model_fields if _numeric(n))
+        known = ", ".join(n for n in EspParams.model_fields if _numeric(n) and n != "sample_time")
         raise ValueError(f"{name!r} is not a tunable esp parameter (known: {known}, weights[K].beta_tol ...)")
     return field_unit(EspParams, [name])
 
@@ -321,12 +350,25 @@ def from_overrides(params: Sequence[Param], overrides: tuple, esp: EspParams) ->
     return current_values(params, esp_section(esp, overrides))
 
 
-def check_esp(esp: EspParams, overrides: tuple) -> EspParams:
-    """The esp section with ``overrides``, validated whole by its schema (ValidationError if not)."""
+def check_esp(esp: EspParams, overrides: tuple, vehicle=None) -> EspParams:
+    """The esp section with ``overrides``, validated whole by its schema, and with ``vehicle`` (a
+    :class:`esp_cli.config.vehicle.Vehicle`) by the vehicle's rules too (``esp.p_max`` against
+    ``brakes.max_pressure`` ...): ValidationError or ValueError if not."""
     from .suites.vehicles import esp_section
 
-    section = esp_section(esp, overrides)
-    return EspParams.model_validate(section.model_dump())
+    section = EspParams.model_validate(esp_section(esp, overrides).model_dump())
+    if vehicle is not None:
+        check_vehicle_rules(vehicle, section)
+    return section
+
+
+def check_vehicle_rules(vehicle, esp: EspParams) -> None:
+    """The vehicle's model validators (its rules across sections) with ``esp`` as its esp section:
+    ValueError with the rule's message if one refuses it."""
+    try:
+        vehicle.model_copy(update={"esp": esp})._consistent()
+    except ValueError as exc:
+        raise ValueError(str(exc)) from None
 
 
 def default_params(esp: EspParams, variants: tuple[str, ...] = ("improved", "duisburg")) -> list[Param]:
@@ -362,17 +404,38 @@ class TuningSpec:
     file: Path | None = None
 
 
+def _shown(value: float, unit: str) -> str:
+    """A value for a message: with its unit, a bare number for the unit "1"."""
+    return f"{value:g}" if unit == "1" else f"{value:g} {unit}"
+
+
 def _line(marks: dict, key: tuple) -> str:
     where = marks.get(key)
     return f" (line {where[0]}, column {where[1]})" if where else ""
 
 
-def load_spec(path: Path | None, esp: EspParams, variants: tuple[str, ...] = ("improved", "duisburg")) -> TuningSpec:
+def _around_file(params: list[Param], esp: EspParams) -> list[Param]:
+    """Default bounds widened to hold the file's value where it lies outside them (the search
+    starts from the file's values: the "before" is the file's, never a clipped one)."""
+    out = []
+    for p, value in zip(params, current_values(params, esp), strict=True):
+        out.append(replace(p, low=min(p.low, float(value)), high=max(p.high, float(value))))
+    return out
+
+
+def load_spec(
+    path: Path | None,
+    esp: EspParams,
+    variants: tuple[str, ...] = ("improved", "duisburg"),
+    vehicle=None,
+) -> TuningSpec:
     """A tuning spec file (module docstring), checked against the vehicle's esp section: every
-    name tunable, every bound a quantity of its unit, low < high, and both bounds accepted by the
-    esp section's schema; None: the defaults (for the training suite's ``variants``)."""
+    name tunable, every bound a quantity of its unit, low < high, both bounds accepted by the
+    esp section's schema (and by ``vehicle``'s rules, if given), the file's value set (not derived)
+    and inside the bounds; None: the defaults (for the training suite's ``variants``), widened to
+    hold the file's values."""
     if path is None:
-        return TuningSpec(default_params(esp, variants), dict(DEFAULT_WEIGHTS))
+        return TuningSpec(_around_file(default_params(esp, variants), esp), dict(DEFAULT_WEIGHTS))
     data = read_yaml(path)
     marks = _marks(path)
     unknown = [k for k in data if k not in ("parameters", "objective")]
@@ -395,7 +458,7 @@ def load_spec(path: Path | None, esp: EspParams, variants: tuple[str, ...] = ("i
         weights[name] = float(w)
     entries = data.get("parameters")
     if entries is None:
-        return TuningSpec(default_params(esp, variants), weights, path)
+        return TuningSpec(_around_file(default_params(esp, variants), esp), weights, path)
     if not isinstance(entries, dict) or not entries:
         raise InputError(path, "parameters", "must map parameter names to [low, high]" + _line(marks, ("parameters",)))
     params = []
@@ -413,19 +476,39 @@ def load_spec(path: Path | None, esp: EspParams, variants: tuple[str, ...] = ("i
         except ValueError as exc:
             raise InputError(path, field_name, f"{exc}{where}") from None
         if not low < high:
-            raise InputError(path, field_name, f"low {low:g} is not below high {high:g} ({unit}){where}")
+            raise InputError(path, field_name, f"low {_shown(low, unit)} is not below high {_shown(high, unit)}{where}")
         param = Param(str(name), low, high, unit)
         for label, value in (("low", low), ("high", high)):
             try:
-                check_esp(esp, to_overrides([param], [value], esp))
+                check_esp(esp, to_overrides([param], [value], esp), vehicle)
             except ValidationError as exc:
                 first = exc.errors(include_url=False)[0]
                 reason = str(first["msg"]).removeprefix("Value error, ")
                 raise InputError(
                     path,
                     field_name,
-                    f"the {label} bound {value:g} {unit} is outside the schema's range: {reason}{where}",
+                    f"the {label} bound {_shown(value, unit)} is outside the schema's range: {reason}{where}",
                 ) from None
+            except ValueError as exc:
+                raise InputError(
+                    path, field_name, f"the {label} bound {_shown(value, unit)} is refused by the vehicle: {exc}{where}"
+                ) from None
+        node = param.node
+        current = getattr(esp.weights[node[0]], node[1]) if node else getattr(esp, param.name)
+        if current is None:
+            raise InputError(
+                path,
+                field_name,
+                f"the vehicle file does not set it (derived by the ESP): set esp.{name} in the vehicle file "
+                f"to tune it{where}",
+            )
+        if not low <= float(current) <= high:
+            raise InputError(
+                path,
+                field_name,
+                f"the vehicle file's value {_shown(float(current), unit)} lies outside "
+                f"[{_shown(low, unit)}, {_shown(high, unit)}]: widen the bounds{where}",
+            )
         params.append(param)
     return TuningSpec(params, weights, path)
 
@@ -452,11 +535,37 @@ class Search:
 
 
 def population(dims: int, budget: int) -> tuple[int, int]:
-    """(members S, generations after the first) for ``budget`` candidates (module docstring)."""
-    if budget < 5:
-        raise InputError("--budget", None, f"{budget} is too small: differential evolution needs 5 candidates or more")
+    """(members S, generations after the first) for ``budget`` candidates (module docstring):
+    S = max(5, D k), k = min(10, max(1, budget // (10 D))), budget // S - 1 generations, so that
+    S (1 + generations) <= budget; a budget below one population, max(5, D), is refused."""
+    least = max(5, dims)
+    if budget < least:
+        raise InputError(
+            "--budget",
+            None,
+            f"{budget} is too small: one generation of differential evolution over {dims} parameter(s) "
+            f"evaluates {least} candidates (the least budget)",
+        )
     members = max(5, dims * min(10, max(1, budget // (10 * dims))))
     return members, max(0, budget // members - 1)
+
+
+def _inside_unit_cube(x0: np.ndarray, lows: np.ndarray, highs: np.ndarray) -> np.ndarray:
+    """``x0`` moved toward the interior by the last bits scipy's map to [0, 1],
+    (x - (lo + hi)/2) / |hi - lo| + 1/2, rounds a bound's value outside by (differential_evolution
+    refuses it otherwise); the search's :func:`optimise` key maps the result back to ``x0``."""
+    x = np.array(x0, dtype=float)
+    mid, recip = 0.5 * (lows + highs), 1.0 / np.fabs(lows - highs)
+    for i in range(len(x)):
+        for _ in range(64):
+            scaled = (x[i] - mid[i]) * recip[i] + 0.5
+            if scaled < 0.0:
+                x[i] = np.nextafter(x[i], highs[i])
+            elif scaled > 1.0:
+                x[i] = np.nextafter(x[i], lows[i])
+            else:
+                break
+    return x
 
 
 def optimise(
@@ -474,7 +583,9 @@ def optimise(
 
     lows = np.array([p.low for p in params])
     highs = np.array([p.high for p in params])
-    x0 = np.clip(current_values(params, esp), lows, highs)
+    x0 = current_values(params, esp)
+    if np.any((x0 < lows) | (x0 > highs)):
+        raise ValueError("the vehicle file's values must lie inside the bounds (load_spec checks them)")
     members, generations = population(len(params), budget)
     seen: dict[tuple, tuple[float, dict]] = {}
     history: list[tuple[tuple, float]] = []
@@ -508,7 +619,7 @@ def optimise(
         atol=0.0,
         polish=False,
         init="latinhypercube",
-        x0=x0,
+        x0=_inside_unit_cube(x0, lows, highs),
         rng=np.random.default_rng(seed),
         updating="deferred",
         vectorized=True,
@@ -541,9 +652,11 @@ def _suite_variants(path: Path, option: str) -> tuple[str, ...]:
             path, None, f"{option}: is a maneuver file; tuning needs a suite (maneuvers, vehicles, variants)"
         )
     suite = validate(Suite, data, path)
-    if option == "--suite" and all(v == "none" for v in suite.variants):
+    if all(v == "none" for v in suite.variants):
         where = _line(_marks(path), ("variants",))
-        raise InputError(path, "variants", f"the training suite has no ESP variant (only none): nothing to tune{where}")
+        what = "nothing to tune" if option == "--suite" else "nothing to compare"
+        which = "training" if option == "--suite" else "validation"
+        raise InputError(path, "variants", f"the {which} suite has no ESP variant (only none): {what}{where}")
     return tuple(suite.variants)
 
 
@@ -553,10 +666,12 @@ class SuiteEvaluator:
 
     def __init__(self, suite: Path, vehicle_file: Path, store_dir: Path, jobs: int = 1, progress=None) -> None:
         from .suites.plan import plan
+        from .vehicle.model import read_vehicle
 
         self.specs = plan(suite, str(vehicle_file))
         self.store_dir, self.jobs, self.progress = store_dir, jobs, progress
-        self.esp = _vehicle_esp(vehicle_file)
+        self.vehicle = read_vehicle(vehicle_file)[0]
+        self.esp = self.vehicle.esp
 
     def rows(self, candidates: list[tuple]) -> list[list[dict] | None]:
         """Each candidate's runs rows (its ESP runs and the shared ``none`` runs); None for a
@@ -568,7 +683,7 @@ class SuiteEvaluator:
         valid = []
         for overrides in candidates:
             try:
-                check_esp(self.esp, overrides)
+                check_esp(self.esp, overrides, self.vehicle)
                 valid.append(True)
             except (ValidationError, ValueError):
                 valid.append(False)
@@ -597,7 +712,8 @@ class SuiteEvaluator:
         return out
 
     def __call__(self, candidates: list[tuple]) -> list[dict[str, float]]:
-        failed = {name: 0.0 for name in SCALES} | {"failed": FAILED_PENALTY}
+        every = max(1, sum(s.variant != "none" for s in self.specs))
+        failed = {name: 0.0 for name in SCALES} | {"failed": FAILED_PENALTY * every}
         return [failed if rows is None else objective_terms(rows) for rows in self.rows(candidates)]
 
 
@@ -605,6 +721,42 @@ def _vehicle_esp(vehicle_file: Path) -> EspParams:
     from .vehicle.model import read_vehicle
 
     return read_vehicle(vehicle_file)[0].esp
+
+
+def check_sweeps(suite: Path, vehicle_file: Path, params: Sequence[Param], option: str) -> None:
+    """Refuse a suite that sweeps a tuned parameter (its grid sets the field the search sets: which
+    would hold is not for the tool to guess; ``esp run --esp-params`` refuses it alike), naming the
+    suite file, the field and its line."""
+    from .suites.plan import plan
+
+    tuned = {p.name if p.node is None else "weights" for p in params}
+    for spec in plan(suite, str(vehicle_file)):
+        swept = sorted(tuned & {name for name, _ in spec.esp_overrides})
+        if swept:
+            name = swept[0]
+            marks = _marks(suite)
+            where = next(
+                (_line(marks, k) for k in ((name,), ("grid", f"esp.{name}"), ("grid", name)) if k in marks), ""
+            )
+            raise InputError(
+                suite,
+                name,
+                f"{option}: the suite sweeps {name}, a tuned parameter: keep one (the suite's "
+                f"sweep or the tuning){where}",
+            )
+
+
+def check_writable(out: Path) -> None:
+    """Refuse an --out whose folder cannot be made or written now, before the search."""
+    import os
+
+    folder = Path(out).absolute().parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(out, "--out", f"cannot be written: its folder {folder}: {exc.strerror or exc}") from None
+    if not os.access(folder, os.W_OK):
+        raise InputError(out, "--out", f"cannot be written: the folder {folder} is not writable")
 
 
 # ----------------------------------------------------------------------------- the file
@@ -684,6 +836,26 @@ def read_esp_params(path: Path) -> tuple:
             value = tuple(value)
         overrides.append((str(name), value))
     return tuple(overrides)
+
+
+def esp_params_warnings(target: Path, vehicle: str | None, variant, params_file: Path) -> list[str]:
+    """Warnings for ``esp run TARGET --esp-params FILE``: the run has no ESP variant (the file has
+    no effect), or runs another vehicle than the one the file's ``tuning.vehicle`` was tuned on."""
+    from .suites.plan import plan
+
+    specs = plan(target, vehicle, variant)
+    esp_specs = [s for s in specs if s.variant != "none"]
+    if not esp_specs:
+        return ["--esp-params: no ESP variant in this run; the file has no effect"]
+    record = read_yaml(Path(params_file)).get("tuning")
+    tuned_on = record.get("vehicle") if isinstance(record, dict) else None
+    if not isinstance(tuned_on, str):
+        return []
+    lines = []
+    for ran in dict.fromkeys(Path(s.vehicle_file).resolve() for s in esp_specs):
+        if ran != Path(tuned_on).resolve():
+            lines.append(f"--esp-params: tuned on {tuned_on}, running on {ran}")
+    return lines
 
 
 class _EspFile(Strict):
@@ -818,8 +990,14 @@ def tune(
     _suite_variants(check, "--validate")
     out = Path(out) if out is not None else Path(f"{vehicle_file.stem}_tuned_esp.yaml")
     check_out(out, vehicle_file)
-    esp = _vehicle_esp(vehicle_file)
-    tuning = load_spec(None if spec is None else Path(spec), esp, variants)
+    check_writable(out)
+    from .vehicle.model import read_vehicle
+
+    car = read_vehicle(vehicle_file)[0]
+    esp = car.esp
+    tuning = load_spec(None if spec is None else Path(spec), esp, variants, car)
+    check_sweeps(train, vehicle_file, tuning.params, "--suite")
+    check_sweeps(check, vehicle_file, tuning.params, "--validate")
     store_dir = Path(store) if store is not None else out.with_suffix(".store")
     if evaluator is None:
         evaluator = SuiteEvaluator(train, vehicle_file, store_dir, jobs)
@@ -868,7 +1046,7 @@ def tune(
     }
     text = (
         f"# The esp section tuned by esp tune (esp_cli {__version__}): run with it by\n"
-        f"#   esp run SUITE --vehicle {vehicle_file.stem} --esp-params {out.name}\n"
+        f"#   esp run SUITE --vehicle {_named(vehicle_file, 'vehicles')} --esp-params {out.name}\n"
         "# esp: the tuned parameters in SI (exact), over the vehicle file's esp section; tuning: provenance.\n"
     )
     text += _dump_yaml({"esp": esp_mapping(tuning.params, search.x, esp)})
@@ -893,7 +1071,8 @@ def tune(
         f"validation KPIs on {check.name} (before -> after):",
         *validation_lines(before, after),
         f"wrote {out}; runs in {store_dir}",
-        f"run with it: esp run {check.stem} --vehicle {vehicle_file.stem} --esp-params {out}",
+        f"run with it: esp run {_named(check, 'suites')} --vehicle {_named(vehicle_file, 'vehicles')} "
+        f"--esp-params {out}",
     ]
     return Tuning(
         out,
@@ -910,6 +1089,16 @@ def tune(
         seconds,
         lines,
     )
+
+
+def _named(path: Path, kind: str) -> str:
+    """How a command line names ``path``: a bundled file by its stem, any other by its path."""
+    try:
+        if Path(path).resolve().parent == bundled_dir(kind).resolve():
+            return Path(path).stem
+    except OSError:
+        pass
+    return str(path)
 
 
 def _plain(value):

@@ -111,9 +111,9 @@ def test_objective_terms_on_hand_made_rows():
     assert terms["deviation"] == pytest.approx(1.0)
     assert terms["pressure"] == pytest.approx(45.0 / 150.0)
     assert terms["abs"] == pytest.approx(0.25)
-    assert terms["failed"] == pytest.approx(tuning.FAILED_PENALTY / 3)
+    assert terms["failed"] == pytest.approx(tuning.FAILED_PENALTY)  # one failed run
     weights = {"beta": 2.0, "cones": 0.5}
-    assert tuning.objective(terms, weights) == pytest.approx(2.0 * 1.0 + 0.5 * 1.0 + tuning.FAILED_PENALTY / 3)
+    assert tuning.objective(terms, weights) == pytest.approx(2.0 * 1.0 + 0.5 * 1.0 + tuning.FAILED_PENALTY)
 
 
 def test_swd_terms_on_hand_made_rows():
@@ -249,3 +249,180 @@ def test_the_default_search_leaves_out_a_deadband_the_training_variants_do_not_r
     assert names["redesigned"] == names["direct"] == {"m_lim", "m_th", "k_r", "beta_factor"}
     assert names["improved"] == names["redesigned"] | {"deadband_ay"}
     assert names["duisburg"] == names["redesigned"] | {"deadband_swa"}
+
+
+# ----------------------------------------------------------------------------- the review's findings
+
+
+def _recording(seen: list):
+    """An evaluator recording each candidate's overrides; J = the candidate's index (all distinct)."""
+
+    def evaluate(candidates: list[tuple]) -> list[dict]:
+        out = []
+        for overrides in candidates:
+            seen.append(dict(overrides))
+            out.append({name: 0.0 for name in tuning.SCALES} | {"beta": float(len(seen))})
+        return out
+
+    return evaluate
+
+
+def test_a_file_value_on_a_bound_is_evaluated_as_the_files():
+    """scipy maps x0 to (x0 - mid)/span + 0.5, which rounds a bound's value outside [0, 1]: the old
+    code crashed ("Some entries in x0 lay outside the specified bounds"). The first candidate must
+    be the file's value exactly."""
+    from esp_cli.vehicle.model import read_vehicle
+
+    bmw = read_vehicle(BMW)[0].esp
+    assert bmw.sample_time == 0.005  # the bundled file's figure the bounds below touch
+    cases = [
+        (bmw, tuning.Param("sample_time", 0.005, 0.020, "s")),
+        (bmw, tuning.Param("sample_time", 0.001, 0.005, "s")),
+        (EspParams(), tuning.Param("beta_factor", 0.02, 0.06, "s^2/m")),
+        (EspParams(k_r=0.3), tuning.Param("k_r", *tuning.DEFAULT_BOUNDS["k_r"], "1")),
+    ]
+    for esp, param in cases:
+        seen: list = []
+        search = tuning.optimise([param], _recording(seen), esp, {"beta": 1.0}, budget=10, seed=0)
+        file_value = getattr(esp, param.name)
+        assert seen[0] == {param.name: file_value}, (param, seen[0])
+        assert search.x0[0] == file_value and search.value0 == 1.0  # the first candidate's J
+
+
+def test_bounds_that_exclude_the_files_value_or_a_derived_field_are_refused(tmp_path):
+    """The "before" is the file's: the old code clipped the file's value into the bounds (or took the
+    bounds' middle for a derived field) and recorded that as the file's."""
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("parameters:\n  k_r: [0.3, 1.0]\n  m_th: [2 kN m, 3 kN m]\n")
+    with pytest.raises(InputError) as exc:
+        tuning.load_spec(spec, EspParams())  # m_th 1.5 kN m
+    assert exc.value.path == str(spec) and exc.value.field == "parameters.m_th"
+    assert "value 1500 N m lies outside [2000 N m, 3000 N m]: widen the bounds" in exc.value.reason
+    assert "line 3" in exc.value.reason
+    spec.write_text("parameters:\n  sample_time: [5 ms, 20 ms]\n")  # whole plant steps only: no continuum
+    with pytest.raises(InputError) as exc:
+        tuning.load_spec(spec, EspParams())
+    assert exc.value.field == "parameters.sample_time" and "multiple of the plant step" in exc.value.reason
+    spec.write_text("parameters:\n  characteristic_speed: [10 m/s, 40 m/s]\n")
+    with pytest.raises(InputError) as exc:
+        tuning.load_spec(spec, EspParams())
+    assert exc.value.field == "parameters.characteristic_speed" and "does not set it" in exc.value.reason
+    # the default bounds reach the file's value: k_r 0.2 lies below DEFAULT_BOUNDS' 0.3
+    params = {p.name: p for p in tuning.load_spec(None, EspParams(k_r=0.2), ("redesigned",)).params}
+    assert params["k_r"].low == 0.2 and params["k_r"].high == tuning.DEFAULT_BOUNDS["k_r"][1]
+
+
+def test_the_budget_is_never_exceeded_and_too_small_a_budget_is_refused():
+    """The old code evaluated 6 candidates at --budget 5 with 6 parameters (a population is >= D)."""
+    names = ["m_lim", "m_th", "k_r", "beta_factor", "deadband_ay", "deadband_swa", "sample_time"]
+    esp = EspParams()
+    for dims in range(1, len(names) + 1):
+        params = [tuning.Param(n, *tuning.DEFAULT_BOUNDS.get(n, (1e-3, 0.02)), "1") for n in names[:dims]]
+        least = max(5, dims)
+        for budget in sorted({least, least + 1, 2 * least - 1, 23, 61}):
+            seen: list = []
+            search = tuning.optimise(params, _recording(seen), esp, {"beta": 1.0}, budget, seed=dims)
+            assert search.evaluations == len(seen) <= budget, (dims, budget)
+        with pytest.raises(InputError) as exc:
+            tuning.optimise(params, _recording([]), esp, {"beta": 1.0}, least - 1, seed=0)
+        assert exc.value.path == "--budget" and f"{least} candidates" in exc.value.reason
+
+
+def _run(variant="redesigned", maneuver_type="slalom", status="ok", **figures) -> dict:
+    return {"variant": variant, "maneuver_type": maneuver_type, "status": status, "vehicle_file": "car",
+            **figures}  # fmt: skip
+
+
+def test_a_series_whose_sis_finds_no_a_fails_and_a_failed_run_always_loses():
+    from esp_cli.maneuvers.types.sis import NO_A
+
+    # a series run whole (SIS, then the sine-with-dwell runs, passing) against one whose SIS found no A
+    sis = {"series": "S: SIS", "direction": "left", "sis_a_deg": 20.0}
+    swd = {"series": "S: left", "direction": "left", "amplitude_deg": 100.0, "y_bos_1070_m": 2.5,
+           "ratio_cos_1000": 0.1, "ratio_cos_1750": 0.05, "series_verdict": "pass",
+           "max_abs_beta_deg": 3.0}  # fmt: skip
+    whole = [_run(maneuver_type="sis", **sis), _run(maneuver_type="sine_with_dwell", **swd)]
+    no_a = [_run(maneuver_type="sis", series="S: SIS", direction="left", series_verdict=NO_A)]
+    weights = dict(tuning.DEFAULT_WEIGHTS)
+    terms = tuning.objective_terms(no_a)
+    assert terms["swd_fail"] == 1.0  # the old code: 0 (no sine-with-dwell row to judge)
+    assert tuning.objective(terms, weights) > tuning.objective(tuning.objective_terms(whole), weights)
+    # a SIS run that diverged is a failed run
+    assert tuning.objective_terms([_run(maneuver_type="sis", status="diverged", **sis)])["failed"] > 0
+
+    # 41 runs, one diverged, the others calm, against 41 bad but whole runs (spun, cones down,
+    # full pressure): the old share-based penalty (100/41 = 2.44) let the first win
+    calm = [_run(max_abs_beta_deg=0.5, cone_hits=0, max_lateral_deviation_m=0.1, max_esp_pressure_bar=5.0)] * 40
+    one_failed = calm + [_run(status="diverged", max_abs_beta_deg=1e9)]
+    bad = [_run(max_abs_beta_deg=170.0, cone_hits=8, max_lateral_deviation_m=20.0, max_esp_pressure_bar=300.0,
+                abs_active_s=10.0)] * 41  # fmt: skip
+    j_failed = tuning.objective(tuning.objective_terms(one_failed), weights)
+    j_bad = tuning.objective(tuning.objective_terms(bad), weights)
+    assert j_failed > j_bad, (j_failed, j_bad)
+
+
+def _no_search(candidates):
+    raise AssertionError("the search ran: the refusal must come before it")
+
+
+def test_refusals_come_before_the_search(tmp_path):
+    train = _suite(tmp_path, "train", ["step_steer_iso7401_3p5mps2.yaml"], ["none", "redesigned"])
+    swept = tmp_path / "swept.yaml"
+    swept.write_text(train.read_text() + "m_th: [1 kN m, 2 kN m]\n")
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("parameters:\n  m_th: [0.3 kN m, 3 kN m]\n")
+    out = tmp_path / "o.yaml"
+    for suite, validate, option in ((swept, train, "--suite"), (train, swept, "--validate")):
+        with pytest.raises(InputError) as exc:
+            tuning.tune(BMW, suite, validate, spec=spec, out=out, budget=5, evaluator=_no_search)
+        assert exc.value.path == str(swept) and exc.value.field == "m_th", exc.value
+        assert option in exc.value.reason and "line 5" in exc.value.reason
+    quiet = _suite(tmp_path, "quiet", ["step_steer_iso7401_3p5mps2.yaml"], ["none"])
+    with pytest.raises(InputError) as exc:
+        tuning.tune(BMW, train, quiet, spec=spec, out=out, budget=5, evaluator=_no_search)
+    assert exc.value.path == str(quiet) and "validation suite has no ESP variant" in exc.value.reason
+    blocker = tmp_path / "plain_file"
+    blocker.write_text("")
+    with pytest.raises(InputError) as exc:
+        tuning.tune(BMW, train, train, spec=spec, out=blocker / "o.yaml", budget=5, evaluator=_no_search)
+    assert exc.value.field == "--out" and "cannot be written" in exc.value.reason
+
+
+def test_the_vehicles_rules_hold_for_bounds_and_esp_params(tmp_path):
+    """esp.p_max may not exceed brakes.max_pressure (200 bar on the BMW): a rule of the vehicle,
+    not of the esp section, which the old code checked alone."""
+    from esp_cli.suites.command import with_esp_overrides
+    from esp_cli.suites.plan import plan
+    from esp_cli.vehicle.model import read_vehicle
+
+    car = read_vehicle(BMW)[0]
+    assert car.brakes.max_pressure == pytest.approx(200.0)  # bar
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("parameters:\n  p_max: [100 bar, 400 bar]\n")
+    with pytest.raises(InputError) as exc:
+        tuning.load_spec(spec, car.esp, ("redesigned",), car)
+    assert exc.value.field == "parameters.p_max" and "exceeds brakes.max_pressure" in exc.value.reason
+    params = tmp_path / "params.yaml"
+    params.write_text("esp:\n  p_max: 300 bar\n")
+    suite = _suite(tmp_path, "s", ["step_steer_iso7401_3p5mps2.yaml"], ["redesigned"])
+    spec_run = plan(suite)[0]
+    with pytest.raises(InputError) as exc:
+        with_esp_overrides(spec_run, tuning.read_esp_params(params), params)
+    assert exc.value.path == str(params) and "exceeds brakes.max_pressure" in exc.value.reason
+    assert with_esp_overrides(spec_run, (("p_max", 150.0),), params).esp_overrides[-1] == ("p_max", 150.0)
+
+
+def test_esp_params_warnings_and_the_hints_paths(tmp_path):
+    params = tmp_path / "params.yaml"
+    params.write_text(f"esp:\n  m_th: 2 kN m\ntuning:\n  vehicle: {tmp_path / 'other.yaml'}\n")
+    quiet = _suite(tmp_path, "quiet", ["step_steer_iso7401_3p5mps2.yaml"], ["none"])
+    assert tuning.esp_params_warnings(quiet, None, None, params) == [
+        "--esp-params: no ESP variant in this run; the file has no effect"
+    ]
+    esp_suite = _suite(tmp_path, "e", ["step_steer_iso7401_3p5mps2.yaml"], ["redesigned"])
+    (warning,) = tuning.esp_params_warnings(esp_suite, None, None, params)
+    assert warning == f"--esp-params: tuned on {tmp_path / 'other.yaml'}, running on {BMW.resolve()}"
+    params.write_text(f"esp:\n  m_th: 2 kN m\ntuning:\n  vehicle: {BMW}\n")
+    assert tuning.esp_params_warnings(esp_suite, None, None, params) == []
+    assert tuning._named(BMW, "vehicles") == "bmw_530i_e60"
+    assert tuning._named(esp_suite, "suites") == str(esp_suite)

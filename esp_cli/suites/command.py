@@ -245,6 +245,15 @@ def with_esp_overrides(spec: RunSpec, overrides: tuple, where: Path) -> RunSpec:
         raise InputError(where, f"esp.{sorted(swept)[0]}", "is swept by the suite as well; keep one")
     combined = spec.esp_overrides + tuple(overrides)
     _check_esp(Path(where), Path(spec.vehicle_file), combined)
+    from ..tune import check_esp
+    from ..vehicle.model import read_vehicle
+
+    vehicle = read_vehicle(spec.vehicle_file)[0]
+    try:  # the vehicle's rules across sections too (esp.p_max against brakes.max_pressure ...)
+        check_esp(vehicle.esp, combined, vehicle)
+    except ValueError as exc:
+        reason = str(exc).removeprefix("Value error, ")
+        raise InputError(where, "esp", f"refused by the vehicle {Path(spec.vehicle_file).name}: {reason}") from None
     return replace(spec, esp_overrides=combined)
 
 
