@@ -429,9 +429,15 @@ def tune(
         result = run_tuning(
             vehicle, suite, validate_suite, out=out, spec=spec, seed=seed, budget=budget,
             jobs=jobs or default_jobs(), store=store, progress=say,
+            warn=lambda message: typer.echo(f"warning: {message}", err=True),
         )  # fmt: skip
         for line in result.lines:
             typer.echo(line)
+    except KeyboardInterrupt:
+        typer.echo("\ninterrupted: the candidates' runs written so far are whole; no file written", err=True)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)  # as esp run: at once (a compilation's thread would hold the exit)
     except (InputError, OSError) as exc:
         _fail(exc)
 

@@ -402,6 +402,7 @@ class TuningSpec:
     params: list[Param]
     weights: dict[str, float]
     file: Path | None = None
+    warnings: tuple[str, ...] = ()  # e.g. a parameter no trained variant reads
 
 
 def _shown(value: float, unit: str) -> str:
@@ -510,7 +511,13 @@ def load_spec(
                 f"[{_shown(low, unit)}, {_shown(high, unit)}]: widen the bounds{where}",
             )
         params.append(param)
-    return TuningSpec(params, weights, path)
+    unread = [
+        f"{path}: parameters.{p.name}: only {CURVE_DEADBANDS[p.name]} reads it and the training suite does not run "
+        f"it: the objective cannot feel it{_line(marks, ('parameters', p.name))}"
+        for p in params
+        if p.name in CURVE_DEADBANDS and CURVE_DEADBANDS[p.name] not in variants
+    ]
+    return TuningSpec(params, weights, path, tuple(unread))
 
 
 # ----------------------------------------------------------------------------- the optimiser
@@ -693,7 +700,7 @@ class SuiteEvaluator:
                 batch += [replace(s, esp_overrides=s.esp_overrides + overrides) for s in esp_specs]
         try:
             blocks = run_specs(batch, self.store_dir, False, self.jobs, self.progress)
-        except InputError:
+        except (InputError, OSError):  # bad input, or the store cannot be written: stop the search
             raise
         except Exception:  # noqa: BLE001 - one candidate's trouble: run them one at a time, penalise it
             if len(candidates) == 1:
@@ -735,12 +742,11 @@ def check_sweeps(suite: Path, vehicle_file: Path, params: Sequence[Param], optio
         if swept:
             name = swept[0]
             marks = _marks(suite)
-            where = next(
-                (_line(marks, k) for k in ((name,), ("grid", f"esp.{name}"), ("grid", name)) if k in marks), ""
-            )
+            key = next((k for k in ((name,), ("grid", f"esp.{name}"), ("grid", name)) if k in marks), (name,))
+            where = _line(marks, key)
             raise InputError(
                 suite,
-                name,
+                ".".join(key),
                 f"{option}: the suite sweeps {name}, a tuned parameter: keep one (the suite's "
                 f"sweep or the tuning){where}",
             )
@@ -974,10 +980,12 @@ def tune(
     store: str | Path | None = None,
     progress: Callable[[str], None] | None = None,
     evaluator: Evaluator | None = None,
+    warn: Callable[[str], None] | None = None,
 ) -> Tuning:
     """Tune the vehicle's esp section on ``suite``, write it to ``out`` and compare the validation
     suite's KPIs before and after (module docstring). ``evaluator`` replaces the runs of the
-    training suite (tests: a synthetic objective through the same parameter mapping)."""
+    training suite (tests: a synthetic objective through the same parameter mapping); ``warn``
+    gets the warnings before the search (default: standard error)."""
     import time
 
     from .suites.spec import resolve_maneuver
@@ -998,6 +1006,13 @@ def tune(
     tuning = load_spec(None if spec is None else Path(spec), esp, variants, car)
     check_sweeps(train, vehicle_file, tuning.params, "--suite")
     check_sweeps(check, vehicle_file, tuning.params, "--validate")
+    for warning in tuning.warnings:
+        if warn is None:
+            import sys
+
+            print(f"warning: {warning}", file=sys.stderr)
+        else:
+            warn(warning)
     store_dir = Path(store) if store is not None else out.with_suffix(".store")
     if evaluator is None:
         evaluator = SuiteEvaluator(train, vehicle_file, store_dir, jobs)
@@ -1017,10 +1032,16 @@ def tune(
         objective(objective_terms(after_rows), tuning.weights),
     )
     record = {
-        "vehicle": str(vehicle_file),
-        "training_suite": str(train),
-        "validation_suite": str(check),
-        "spec": None if tuning.file is None else str(tuning.file),
+        "vehicle": str(vehicle_file.absolute()),
+        "training_suite": str(train.absolute()),
+        "validation_suite": str(check.absolute()),
+        "spec": None if tuning.file is None else str(tuning.file.absolute()),
+        "sha256": {
+            "vehicle": _sha256(vehicle_file),
+            "training_suite": _sha256(train),
+            "validation_suite": _sha256(check),
+            **({} if tuning.file is None else {"spec": _sha256(tuning.file)}),
+        },
         "optimiser": "scipy.optimize.differential_evolution (best1bin, vectorized, deferred updating, no polish; "
         "the vehicle file's values as x0)",
         "seed": seed,
@@ -1042,7 +1063,7 @@ def tune(
         "validation_objective": {"before": val_objective[0], "after": val_objective[1]},
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
         "version": __version__,
-        "store": str(store_dir),
+        "store": str(store_dir.absolute()),
     }
     text = (
         f"# The esp section tuned by esp tune (esp_cli {__version__}): run with it by\n"
@@ -1089,6 +1110,12 @@ def tune(
         seconds,
         lines,
     )
+
+
+def _sha256(path: Path) -> str:
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def _named(path: Path, kind: str) -> str:

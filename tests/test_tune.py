@@ -168,6 +168,14 @@ def test_a_tiny_tuning_end_to_end(tmp_path, monkeypatch):
     assert lo <= result["params"]["m_th"][1] <= 3000.0 and 0.1 <= result["params"]["deadband_ay"][1] <= hi
     assert "Step steer" in next(iter(result["validation_after"]))
 
+    import hashlib
+
+    import yaml
+
+    record = yaml.safe_load(out.read_text())["tuning"]  # provenance: absolute paths, the files' digests
+    assert record["training_suite"] == str(train) and Path(record["store"]).is_absolute()
+    assert record["sha256"]["vehicle"] == hashlib.sha256(BMW.read_bytes()).hexdigest()
+    assert record["sha256"]["spec"] == hashlib.sha256(spec.read_bytes()).hexdigest()
     overrides = tuning.read_esp_params(out)  # the file loads ...
     assert dict(overrides) == {k: v[1] for k, v in result["params"].items()}  # bit for bit
     # ... and runs: its objective recomputed from runs in a fresh store equals the recorded one
@@ -426,3 +434,22 @@ def test_esp_params_warnings_and_the_hints_paths(tmp_path):
     assert tuning.esp_params_warnings(esp_suite, None, None, params) == []
     assert tuning._named(BMW, "vehicles") == "bmw_530i_e60"
     assert tuning._named(esp_suite, "suites") == str(esp_suite)
+
+
+def test_a_parameter_no_trained_variant_reads_is_warned_and_a_store_error_stops_the_search(tmp_path, monkeypatch):
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("parameters:\n  m_th: [0.3 kN m, 3 kN m]\n  deadband_ay: [0.1 m/s^2, 1.5 m/s^2]\n")
+    (warning,) = tuning.load_spec(spec, EspParams(), ("none", "redesigned")).warnings
+    assert "parameters.deadband_ay: only improved reads it" in warning and "line 3" in warning
+    assert tuning.load_spec(spec, EspParams(), ("improved",)).warnings == ()
+
+    import esp_cli.suites.command as command
+
+    def unwritable(*args, **kwargs):
+        raise PermissionError(13, "Permission denied", str(tmp_path / "store"))
+
+    train = _suite(tmp_path, "train", ["step_steer_iso7401_3p5mps2.yaml"], ["none", "redesigned"])
+    evaluator = tuning.SuiteEvaluator(train, BMW, tmp_path / "store")
+    monkeypatch.setattr(command, "run_specs", unwritable)
+    with pytest.raises(OSError):  # the old code scored every candidate as failed and went on
+        evaluator([(("m_th", 1000.0),), (("m_th", 2000.0),)])
