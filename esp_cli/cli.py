@@ -338,9 +338,11 @@ def run(
         width = shutil.get_terminal_size((100, 24)).columns
         overrides = ()
         if esp_params is not None:
-            from .tune import read_esp_params
+            from .tune import esp_params_warnings, read_esp_params
 
             overrides = read_esp_params(esp_params)
+            for warning in esp_params_warnings(path, vehicle, esp, esp_params):
+                typer.echo(f"warning: {warning}", err=True)
         for line in run_target(
             path, vehicle, esp, store, force, jobs or default_jobs(), show, scheduler, kpi, width, overrides, esp_params
         ):
@@ -427,9 +429,15 @@ def tune(
         result = run_tuning(
             vehicle, suite, validate_suite, out=out, spec=spec, seed=seed, budget=budget,
             jobs=jobs or default_jobs(), store=store, progress=say,
+            warn=lambda message: typer.echo(f"warning: {message}", err=True),
         )  # fmt: skip
         for line in result.lines:
             typer.echo(line)
+    except KeyboardInterrupt:
+        typer.echo("\ninterrupted: the candidates' runs written so far are whole; no file written", err=True)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)  # as esp run: at once (a compilation's thread would hold the exit)
     except (InputError, OSError) as exc:
         _fail(exc)
 
