@@ -29,37 +29,36 @@ def _branchy(x):  # about 20 basic blocks and as many variables, inlined into it
 
 
 def _scope_copies_while_inlining() -> int:
-    """Compile a fresh caller that inlines ``_branchy``; count the scope objects numba makes meanwhile
-    (each copy is one; the caller's and callee's own compilations make a few)."""
+    """Compile a fresh caller that inlines ``_branchy``; count the distinct scope copies numba makes
+    meanwhile (through the Scope.__deepcopy__ that esp_cli.jit installs, which copies as
+    copy.deepcopy would when no inlining shares its copies)."""
     from numba import njit
     from numba.core import ir
 
     from esp_cli import jit
 
     jit.load()
-    made = [0]
-    own_new = ir.Scope.__dict__.get("__new__")
+    installed = ir.Scope.__dict__["__deepcopy__"]
+    made: dict[int, object] = {}  # id -> the copy (kept, so that no id is reused)
 
-    def counting_new(cls, *args, **kwargs):
-        made[0] += 1
-        return object.__new__(cls)
+    def counting(self, memo):
+        new = installed(self, memo)
+        made[id(new)] = new
+        return new
 
     inner = njit(inline="always")(_branchy)
 
     def outer(x):
         return inner(x) + 1.0
 
-    ir.Scope.__new__ = counting_new
+    ir.Scope.__deepcopy__ = counting  # a plain method, not a type slot: restored by assignment
     try:
         compiled = njit(outer)
         for x in (-3.0, 0.5, 2.0, 4.7, 9.0):
             assert compiled(x) == pytest.approx(_branchy(x) + 1.0, rel=1e-12)  # the same results as Python
     finally:
-        if own_new is None:
-            del ir.Scope.__new__
-        else:
-            ir.Scope.__new__ = own_new
-    return made[0]
+        ir.Scope.__deepcopy__ = installed
+    return len(made)
 
 
 def test_the_inliner_copies_the_callees_scope_twice_per_inlining_not_per_block():
@@ -71,9 +70,9 @@ def test_the_inliner_copies_the_callees_scope_twice_per_inlining_not_per_block()
     assert getattr(inline_closurecall.InlineWorker.inline_ir, "__wrapped__", None) is not None, "patch not installed"
     copies = _scope_copies_while_inlining()
     # numba's inliner copies the callee's IR twice (the working copy and the unmutated one it returns):
-    # with the patch two scope copies (plus the few scopes the compilations make), without it one per
-    # block per copy (the next test)
-    assert copies <= 12, copies  # 8 measured (numba 0.68), 52 without the patch
+    # with the patch two scope copies per inlining (4 measured with numba 0.68), without it one per block
+    # per copy (48 measured: the next test)
+    assert copies <= 4, copies
 
 
 def test_without_the_patch_numba_copies_the_scope_per_block():
