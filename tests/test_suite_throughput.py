@@ -6,6 +6,7 @@ are the ones computed twice."""
 from __future__ import annotations
 
 import importlib
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -72,6 +73,17 @@ def test_timeseries_columns_are_the_frame_of_design_7(with_esp):
     assert all(not c.flags.writeable for c in columns.values())  # what the metrics saw is what is stored
     with pytest.raises(ValueError):
         columns["x"][0] = 1.0
+
+
+def test_the_frame_a_maneuver_type_gets_can_be_edited_and_the_stored_columns_stay(tmp_path):
+    records, esp = _records(30, 4)
+    columns = execute.timeseries_columns(records, esp)
+    frame = execute.frame_of(columns, "r1")
+    frame.loc[frame["v"] < 0.0, "beta"] = 0.0  # what a user's compute(ts, status) may do
+    frame.iloc[0, frame.columns.get_loc("x")] = 123.0
+    assert frame["x"].iloc[0] == 123.0
+    np.testing.assert_array_equal(columns["x"], records[:, SENSOR_NAMES.index("x")])  # not through the frame
+    np.testing.assert_array_equal(columns["beta"], records[:, SENSOR_NAMES.index("beta")])
 
 
 @pytest.mark.parametrize("with_esp", [True, False])
@@ -154,3 +166,17 @@ def test_lane_change_metrics_take_the_cone_hits_computed_before():
     assert spans  # the car without ESP at 100 km/h hits cones: the count is not trivially 0
     assert metrics.lane_change_metrics(*args, hit_spans=spans) == metrics.lane_change_metrics(*args)
     assert metrics.lane_change_metrics(*args, hit_spans=[])["cone_hits"] == 0  # it is what is used
+
+
+def test_shared_preparation_keeps_apart_what_differs_and_holds_at_most_shared_max(monkeypatch):
+    base = _spec("iso3888_1_100kmh.yaml", "duisburg")
+    other_esp = replace(base, esp_overrides=(("m_th", 900.0),))
+    other_car = replace(base, vehicle_overrides=(("masses.mass", 1900.0),))
+    monkeypatch.setattr(execute, "SHARED_MAX", 2)
+    with execute.shared_preparation():
+        a, b, c = (execute.prepare(spec, None) for spec in (base, other_esp, other_car))
+        assert len(execute._SHARED) == 2  # noqa: SLF001 - the oldest (base) dropped
+        again = execute.prepare(base, None)  # built anew, equal to the first
+    assert a.controller.params.m_th != b.controller.params.m_th == 900.0
+    assert c.plant.p.mass == 1900.0 != a.plant.p.mass
+    assert again.controller is not a.controller and again.controller.params == a.controller.params

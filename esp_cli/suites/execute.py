@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import json
 import math
+from collections import OrderedDict
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -27,15 +28,16 @@ from ..constants import NO_TORQUE_LIMIT_NM, PLANT_STEP_S
 from ..contract import O_BETA_EST, O_FAULT, O_MU_EST, O_V_REF
 from ..driver.path import DriverParams
 from ..errors import InputError
-from ..esp.controller import O_ACTIVE, O_BETA_DES, O_M, O_R_DES
+from ..esp.controller import O_ACTIVE, O_BETA_DES, O_M, O_R_DES, controller_step
 from ..esp.estimation import FAULT_REASONS
 from ..esp.params import CarData, EspParamError, car_data, params_record
 from ..esp.params import build_controller as build_esp
 from ..esp.params import characteristic_speed as esp_characteristic_speed
 from ..esp.reference import single_track_reference_series
+from ..jit import compiled_aside
 from ..maneuvers import registry
 from ..maneuvers.setup import Setup, base
-from ..simulate import STATUS_OK, STEER_PATH, EspLoop, fresh, no_esp, run_loop
+from ..simulate import STATUS_OK, STEER_PATH, EspLoop, controller_call, fresh, no_esp, run_loop
 from ..vehicle import signals as s
 from . import vehicles
 from .ids import run_id
@@ -200,8 +202,11 @@ def table_digest(spec: RunSpec) -> str | None:
     return vehicles.file_digest(table_file(spec.vehicle_file, vehicle))
 
 
-# While a suite runs (:func:`shared_preparation`): what its specifications share, by _share_key.
-_SHARED: dict | None = None
+# While a suite runs (:func:`shared_preparation`): what its specifications share, by _share_key, the
+# most recently used SHARED_MAX of them (a Monte Carlo suite has a key per sample, about 34 kB each,
+# measured; plans come sample by sample, so a sample's variants still share)
+_SHARED: OrderedDict | None = None
+SHARED_MAX = 128
 
 
 @contextmanager
@@ -214,7 +219,7 @@ def shared_preparation() -> Iterator[None]:
     makes a new key next time. Worker processes forked inside inherit it (and what it holds)."""
     global _SHARED
     outer = _SHARED
-    _SHARED = {} if outer is None else outer
+    _SHARED = OrderedDict() if outer is None else outer
     try:
         yield
     finally:
@@ -245,12 +250,17 @@ def _shared_parts(spec: RunSpec) -> tuple:
 def prepare(spec: RunSpec, store_dir: Path | None, force: bool = False) -> Context:
     """Everything a specification's runs share, computed once (once per suite within
     :func:`shared_preparation`)."""
-    key = _share_key(spec) if _SHARED is not None else None
-    parts = _SHARED.get(key) if key is not None else None
+    shared = _SHARED  # read once: a warm-up thread may outlive the suite's context
+    key = _share_key(spec) if shared is not None else None
+    parts = shared.get(key) if key is not None else None
     if parts is None:
         parts = _shared_parts(spec)
         if key is not None:
-            _SHARED[key] = parts
+            shared[key] = parts
+            while len(shared) > SHARED_MAX:
+                shared.popitem(last=False)
+    elif key is not None:
+        shared.move_to_end(key)
     vehicle, plant, esp_vehicle, esp_plant, vehicle_print, digest, controller, record = parts
     ctx = Context(spec, vehicle, plant, esp_vehicle, esp_plant, store_dir, force, vehicle_print, digest)
     ctx.controller, ctx.esp_record = controller, record
@@ -269,7 +279,10 @@ def warm_up(spec: RunSpec) -> bool:
     esp = no_esp(rows) if ctx.controller is None else fresh(ctx.controller, rows, rows)
     stats = getattr(run_loop, "stats", None)  # absent with NUMBA_DISABLE_JIT=1
     before = sum(stats.cache_misses.values()) if stats is not None else 0
-    simulate_setup(ctx.plant, setup, spec.maneuver.road.mu, driver_params(spec, ctx.vehicle, ctx.plant), 1, esp)
+    # a cold compilation compiles the controller's step in a second process meanwhile (jit.compiled_aside)
+    aside = compiled_aside(run_loop, controller_step, controller_call(esp)) if esp.every > 0 else nullcontext()
+    with aside:
+        simulate_setup(ctx.plant, setup, spec.maneuver.road.mu, driver_params(spec, ctx.vehicle, ctx.plant), 1, esp)
     return stats is not None and sum(stats.cache_misses.values()) > before
 
 
@@ -403,10 +416,11 @@ def timeseries_columns(records: np.ndarray, esp_records: np.ndarray | None = Non
 
 def frame_of(columns: dict[str, np.ndarray], run: str) -> pd.DataFrame:
     """The timeseries frame of :func:`timeseries_columns`' columns: ``run_id`` first, the columns
-    as they are (not copied)."""
+    copied (the columns are read-only, kept for the store; a maneuver type's ``compute`` may edit
+    its frame in place; the copy costs nothing measurable beside the frame's construction)."""
     rows = len(columns["t"])
     run_ids = pd.array(pa.array([run], type=pa.string()).take(np.zeros(rows, dtype=np.int64)), dtype="str")
-    return pd.DataFrame({"run_id": run_ids, **columns}, copy=False)
+    return pd.DataFrame({"run_id": run_ids, **columns}, copy=True)
 
 
 def to_timeseries(records: np.ndarray, run: str, esp_records: np.ndarray | None = None) -> pd.DataFrame:
