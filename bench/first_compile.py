@@ -6,9 +6,12 @@ loop, which serves every maneuver and variant of the default suite) with ``NUMBA
 an empty temporary folder, so nothing is loaded from a cache and the package's own cache is left
 alone. Two kinds of process alternate in each rep, so that the machine's load falls on both:
 
-* ``numba's inliner``: ``esp_cli.jit._share_scope_copies`` disabled before numba is loaded (the
-  compilation as it was before the patch; the in-run baseline);
-* ``esp``: as shipped.
+* ``numba's inliner``: ``esp_cli.jit._share_scope_copies`` disabled before numba is loaded and
+  everything compiled in the one process (the compilation as numba ships it; the in-run baseline);
+* ``one process``: the project's inliner patch, but the controller's step compiled in the same
+  process as the loop (``esp_cli.jit.COMPILE_ASIDE`` off): what the second process saves;
+* ``esp``: as shipped (the controller's step compiled in a second process meanwhile,
+  :func:`esp_cli.jit.compiled_aside`; its CPU time is counted in the child's).
 
 Wall time and the child's CPU time (user + system) are printed per rep, then the medians and the
 ratio of the medians. Target (issue: first run after install): <= 30 s for everything the default
@@ -32,6 +35,8 @@ import sys
 import esp_cli.jit as jit
 if sys.argv[1] == "plain":
     jit._share_scope_copies = lambda: False
+if sys.argv[1] in ("plain", "one"):
+    jit.COMPILE_ASIDE = False
 from esp_cli.suites import plan
 from esp_cli.suites.execute import warm_up
 from esp_cli.suites.spec import resolve_maneuver
@@ -62,18 +67,20 @@ def main() -> None:
     python = platform.python_version()
     print(f"machine: {platform.machine()} {os.cpu_count()} cores, python {python}, numba {numba.__version__}")
     print(f"load average at start: {os.getloadavg()[0]:.1f}")
-    results: dict[str, list[tuple[float, float]]] = {"plain": [], "esp": []}
+    results: dict[str, list[tuple[float, float]]] = {"plain": [], "one": [], "esp": []}
     for k in range(args.reps):
-        for mode in ("plain", "esp"):
+        for mode in results:
             wall, cpu = timed(mode)
             results[mode].append((wall, cpu))
             print(f"  rep {k} {mode:<5}: wall {wall:5.1f} s, CPU {cpu:5.1f} s", flush=True)
     med = {m: (statistics.median(r[0] for r in v), statistics.median(r[1] for r in v)) for m, v in results.items()}
     print(f"medians of {args.reps} cold compilations (load average at end {os.getloadavg()[0]:.1f}):")
     print(f"  numba's inliner: wall {med['plain'][0]:.1f} s, CPU {med['plain'][1]:.1f} s")
+    print(f"  one process:     wall {med['one'][0]:.1f} s, CPU {med['one'][1]:.1f} s")
     print(f"  esp:             wall {med['esp'][0]:.1f} s, CPU {med['esp'][1]:.1f} s  [target <= 30 s]")
-    wall, cpu = med["esp"][0] / med["plain"][0], med["esp"][1] / med["plain"][1]
-    print(f"  ratio esp / numba's inliner: wall {wall:.2f}, CPU {cpu:.2f}")
+    for base, label in (("plain", "numba's inliner"), ("one", "one process")):
+        wall, cpu = med["esp"][0] / med[base][0], med["esp"][1] / med[base][1]
+        print(f"  ratio esp / {label}: wall {wall:.2f}, CPU {cpu:.2f}")
 
 
 if __name__ == "__main__":

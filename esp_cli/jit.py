@@ -222,6 +222,115 @@ def hot(func=None, *, inline: bool = False, nogil: bool = False, borrowed: bool 
     return wrap if func is None else wrap(func)
 
 
+COMPILE_ASIDE = True  # False: compile everything in this process (bench/first_compile.py's baseline)
+ASIDE_WAIT_S = 300.0  # the longest a caller's compilation waits for the second process
+
+
+def _dispatcher(func):
+    """The numba dispatcher of a :func:`hot` function (numba loaded if it was not)."""
+    if type(func) is Hot:
+        load()
+        return func._dispatcher
+    return func
+
+
+@contextmanager
+def compiled_aside(caller, callee, args: tuple) -> Iterator[None]:
+    """Compile ``callee`` for ``args`` in a second process while ``caller`` compiles in this one.
+
+    Written here because numba compiles a function's callees one after the other in the caller's
+    process. The step loop's first compilation (``bench/first_compile.py``) spends about 15 s of its
+    40 in the controller's step, which the loop only calls (``@hot``, not inlined), and the loop's
+    own typing reaches that call after about 8 s: on a second core the controller is compiled
+    meanwhile. Inside this context, a miss of ``caller`` in numba's on-disk cache (a compilation is
+    coming; a hit starts nothing) starts ``python -m esp_cli.jit --compile-aside FILE``, which
+    compiles ``callee`` for the numba types of ``args`` into the same on-disk cache; the first time
+    ``caller``'s compilation asks for ``callee``, it waits for that process (at most
+    ``ASIDE_WAIT_S``) and then finds it in the cache. Whatever goes wrong there (the process fails,
+    is slow, the types differ) ends the same way: this process compiles ``callee`` itself, as
+    without the context. The compiled code is numba's either way."""
+    import os
+
+    if not COMPILE_ASIDE or os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
+        yield
+        return
+    caller, callee = _dispatcher(caller), _dispatcher(callee)
+    cache = getattr(caller, "_cache", None)
+    if cache is None or not hasattr(callee, "compile") or not hasattr(cache, "load_overload"):
+        yield
+        return
+    child: dict[str, Any] = {}
+
+    def load_overload(sig, target_context):
+        found = type(cache).load_overload(cache, sig, target_context)
+        if found is None and "process" not in child:
+            child["process"] = _start_aside(callee, args)
+        return found
+
+    def compile_callee(sig):
+        process = child.pop("process", None)
+        if process is not None:
+            try:
+                process.wait(timeout=ASIDE_WAIT_S)
+            except Exception:  # noqa: BLE001 - too slow or gone: compile here, as without the context
+                process.kill()
+        return type(callee).compile(callee, sig)
+
+    cache.load_overload = load_overload  # instance attributes shadow the methods for this context
+    callee.compile = compile_callee
+    try:
+        yield
+    finally:
+        del cache.load_overload, callee.compile
+        process = child.pop("process", None)
+        if process is not None and process.poll() is None:  # the caller never reached the callee
+            process.kill()
+            process.wait()
+
+
+def _start_aside(callee, args: tuple):
+    """Start the process that compiles ``callee`` for the types of ``args`` (:func:`compiled_aside`)."""
+    import os
+    import pickle
+    import subprocess
+    import tempfile
+
+    from numba import typeof
+
+    job = {
+        "module": callee.py_func.__module__,
+        "qualname": callee.py_func.__qualname__,
+        "args": args,
+        "types": [str(typeof(a)) for a in args],
+    }
+    handle, name = tempfile.mkstemp(prefix="esp-compile-aside-", suffix=".pickle")
+    with os.fdopen(handle, "wb") as file:
+        pickle.dump(job, file)
+    command = [sys.executable, "-m", "esp_cli.jit", "--compile-aside", name]
+    return subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def _compile_aside_main(path: str) -> int:
+    """The second process of :func:`compiled_aside`: compile the job in ``path`` (and delete it).
+    Exit code 0: compiled or loaded into numba's cache; 3: the arguments' types differ here."""
+    import os
+    import pickle
+
+    try:
+        with open(path, "rb") as file:
+            job = pickle.load(file)
+    finally:
+        os.unlink(path)
+    load()
+    from numba import typeof
+
+    types = tuple(typeof(a) for a in job["args"])
+    if [str(t) for t in types] != job["types"]:  # e.g. an array's layout lost in pickling
+        return 3
+    _dispatcher(_by_name(job["module"], job["qualname"])).compile(types)
+    return 0
+
+
 def clear_cache() -> int:
     """Delete the package's numba cache files; returns how many were removed."""
     count = 0
@@ -234,3 +343,8 @@ def clear_cache() -> int:
 
 if __name__ == "__main__" and "--clear" in sys.argv:
     print(f"removed {clear_cache()} cache files")
+elif __name__ == "__main__" and len(sys.argv) == 3 and sys.argv[1] == "--compile-aside":
+    # run as a script: the package's own module holds the stand-ins, not this __main__ copy
+    from esp_cli import jit as _package_jit
+
+    sys.exit(_package_jit._compile_aside_main(sys.argv[2]))

@@ -131,6 +131,17 @@ def run_loop(
     return n_out, STATUS_OK
 
 
+def controller_call(esp: EspLoop) -> tuple:
+    """Arguments of the types :func:`run_loop` calls ``controller_step`` with, for ``esp``: for
+    compiling the controller's step on its own (:func:`esp_cli.jit.compiled_aside`)."""
+    esp_act = np.zeros(s.N_ACT)
+    esp_act[s.TORQUE_LIMIT] = LIMIT_OFF
+    return (
+        esp.state, np.zeros(s.N_SENSOR), esp.meas, esp.params, esp.est_params, esp.est_state, esp.speeds, esp.swas,
+        esp.r_table, esp.beta_table, esp.work, esp.est_view, esp_act, np.full(N_CTRL_OUT, np.nan),
+    )  # fmt: skip
+
+
 class EspLoop(NamedTuple):
     """What the step loop needs of the ESP: its parameters, state and recording arrays, and the
     car's sensors (their models' parameters, noise draws, faults and state; used with ``estimated``

@@ -1,0 +1,92 @@
+"""esp_cli.jit.compiled_aside: a callee compiled in a second process while its caller compiles.
+
+A throw-away module of two hot functions (the caller calls the callee, not inlined) is compiled
+cold in a fresh process with an empty numba cache. With the context, the callee must come from
+numba's on-disk cache (written by the second process: a cache hit, no miss in this process) and
+give the closed-form result; on a warm cache no second process may start; where the second
+process cannot compile the same types (an array whose layout pickling changes) this process must
+compile the callee itself, with the same result."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+MODULE = """
+from typing import NamedTuple
+from esp_cli.jit import hot
+
+class Gain(NamedTuple):
+    k: float
+
+@hot
+def callee(a, g):
+    total = 0.0
+    for i in range(a.shape[0]):
+        total += a[i] * g.k
+    return total
+
+@hot
+def caller(a, g):
+    return callee(a, g) + 1.0
+"""
+
+SCRIPT = """
+import json, sys
+import numpy as np
+from esp_cli import jit
+started = []
+original = jit._start_aside
+jit._start_aside = lambda callee, args: started.append(1) or original(callee, args)
+from asidepkg import caller, callee, Gain
+a = np.arange(10.0)[::2] if sys.argv[1] == "strided" else np.arange(5.0)
+g = Gain(2.0)
+with jit.compiled_aside(caller, callee, (a, g)):
+    result = caller(a, g)
+stats = jit._dispatcher(callee).stats
+print(json.dumps({"result": result, "started": len(started), "hits": sum(stats.cache_hits.values()),
+                  "misses": sum(stats.cache_misses.values())}))
+"""
+
+
+def _run(tmp_path: Path, kind: str) -> dict:
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    env.pop("NUMBA_DISABLE_JIT", None)
+    env["PYTHONPATH"] = os.pathsep.join([str(tmp_path), env.get("PYTHONPATH", "")])
+    done = subprocess.run(
+        [sys.executable, "-c", SCRIPT, kind], env=env, capture_output=True, text=True, timeout=300, check=True
+    )
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+@pytest.fixture
+def package(tmp_path: Path) -> Path:
+    (tmp_path / "asidepkg").mkdir()
+    (tmp_path / "asidepkg" / "__init__.py").write_text(textwrap.dedent(MODULE))
+    return tmp_path
+
+
+@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"), reason="compiles")
+def test_callee_comes_from_the_second_process_then_nothing_starts(package: Path) -> None:
+    cold = _run(package, "contiguous")
+    assert cold["result"] == 2.0 * (0 + 1 + 2 + 3 + 4) + 1.0  # 21, closed form
+    assert cold["started"] == 1
+    assert (cold["hits"], cold["misses"]) == (1, 0), cold  # compiled by the second process, loaded here
+    warm = _run(package, "contiguous")  # the caller loads from the cache: no second process
+    assert warm["result"] == cold["result"]
+    assert warm["started"] == 0, warm
+
+
+@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"), reason="compiles")
+def test_types_the_second_process_cannot_make_are_compiled_here(package: Path) -> None:
+    # a strided view pickles as a contiguous array: other numba types there, so it refuses (exit 3)
+    out = _run(package, "strided")
+    assert out["result"] == 2.0 * (0 + 2 + 4 + 6 + 8) + 1.0  # 41
+    assert out["started"] == 1
+    assert (out["hits"], out["misses"]) == (0, 1), out
