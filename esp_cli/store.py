@@ -878,7 +878,9 @@ def _with_value(table: pa.Table, name: str, value: Any) -> pa.Table:
     return table.set_column(index, field, pa.array([value], type=field.type))
 
 
-def write_run(store: Path | str, row: Mapping[str, Any], timeseries: pd.DataFrame | Mapping[str, Any]) -> None:
+def write_run(
+    store: Path | str, row: Mapping[str, Any], timeseries: pd.DataFrame | Mapping[str, Any]
+) -> dict[str, Any]:
     """Store one run atomically: its timeseries, then its runs row (replacing an earlier one).
 
     ``row`` maps RUN_COLUMNS names to values; it needs ``run_id``, ``maneuver``, ``vehicle``,
@@ -888,7 +890,9 @@ def write_run(store: Path | str, row: Mapping[str, Any], timeseries: pd.DataFram
     TIMESERIES_REQUIRED columns; other columns are stored as float64; its index is dropped. It may
     also be a mapping of column name to 1-D array, in the frame's column order (the same file).
     ``timeseries_bytes`` and ``timeseries_sha256`` are always those of the file written here
-    (any value in ``row`` is replaced): :func:`stored_run` checks the file against them.
+    (any value in ``row`` is replaced): :func:`stored_run` checks the file against them. Returns
+    them (``{"timeseries_bytes": ..., "timeseries_sha256": ...}``): a row updated with them can be
+    given to :func:`rewrite_row` later, when only the row changes.
 
     Raises KeyError for a key not in RUN_COLUMNS, ValueError for a missing required key or
     timeseries column, a bad status or run_id, and TypeError for a value of the wrong type.
@@ -898,8 +902,9 @@ def write_run(store: Path | str, row: Mapping[str, Any], timeseries: pd.DataFram
     run_id = runs_table.column("run_id")[0].as_py()
     ts_bytes = _encode(_timeseries_table(run_id, timeseries), **TIMESERIES_WRITE)
     # sha256 runs at about 1.5 GB/s here: 0.4 ms for the 0.6 MB of a 13 s lane change
-    runs_table = _with_value(runs_table, "timeseries_bytes", ts_bytes.size)
-    runs_table = _with_value(runs_table, "timeseries_sha256", hashlib.sha256(ts_bytes).hexdigest())
+    record = {"timeseries_bytes": int(ts_bytes.size), "timeseries_sha256": hashlib.sha256(ts_bytes).hexdigest()}
+    for name, value in record.items():
+        runs_table = _with_value(runs_table, name, value)
     (store / RUNS_DIR).mkdir(parents=True, exist_ok=True)
     (store / TIMESERIES_DIR).mkdir(parents=True, exist_ok=True)
     # Drop the old row first: while the timeseries is being replaced the run counts as undone.
@@ -910,12 +915,16 @@ def write_run(store: Path | str, row: Mapping[str, Any], timeseries: pd.DataFram
     _write_atomic(ts_bytes, _timeseries_file(store, run_id))
     _write_atomic(_encode(runs_table), run_file)
     _remember(store, run_id, runs_table)
+    return record
 
 
 def rewrite_row(store: Path | str, row: Mapping[str, Any]) -> None:
     """Replace the runs row of a stored run (its timeseries stays): for keys that are not the
-    run's content, such as the suite position the report orders by. Atomic like :func:`write_run`;
-    raises InputError when the run has no timeseries (a row must never point to none)."""
+    run's content, such as the suite position the report orders by, or a series' verdict. Atomic
+    like :func:`write_run`; raises InputError when the run has no timeseries (a row must never point
+    to none). ``row`` should carry the file's ``timeseries_bytes`` and ``timeseries_sha256`` (a row
+    read from the store has them; :func:`write_run` returns them): without them the run reads as
+    written before esp recorded them, unchecked."""
     store = Path(store)
     table = _run_table(row)
     run_id = table.column("run_id")[0].as_py()

@@ -106,6 +106,29 @@ def test_sine_with_dwell_series_rows(tmp_path):
     assert len(stored) == len(expected)
 
 
+def test_a_series_verdict_rewrites_rows_not_timeseries(tmp_path, monkeypatch):
+    """The verdict of a series (known after its last run) changes each run's row only: every run's
+    timeseries is written once, and every row still records its file's size and sha256 (esp store
+    check finds nothing)."""
+    written: list[str] = []
+    original = store._write_atomic  # noqa: SLF001 - counting the files as they are written
+
+    def counting(data, path):
+        written.append(Path(path).parent.name)
+        return original(data, path)
+
+    monkeypatch.setattr(store, "_write_atomic", counting)
+    results = suites.execute(spec_for("swd_fmvss126.yaml", direction="left"), tmp_path)
+    assert written.count(store.TIMESERIES_DIR) == len(results)  # one timeseries file per run, no rewrite
+    series = [r for r in results if r.row["maneuver_type"] == "sine_with_dwell"]
+    assert len(series) == len(results) - 2  # and the two SIS runs, which found A: no verdict of theirs
+    assert written.count(store.RUNS_DIR) == len(results) + len(series)  # a series row again, with its verdict
+    assert store.verify(tmp_path) == []
+    runs = store.read_runs(tmp_path)
+    assert runs["timeseries_sha256"].notna().all()
+    assert runs.loc[runs.maneuver_type == "sine_with_dwell", "series_verdict"].notna().all()
+
+
 def cli(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "esp_cli", *map(str, args)], capture_output=True, text=True, cwd=cwd)
 

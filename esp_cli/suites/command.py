@@ -183,7 +183,7 @@ def prepare_step_loop(specs: list[RunSpec], stream=None) -> float:
         from rich.console import Console
 
         console = Console(file=stream)
-        status = console.status("loading the step loop (the first run after install compiles it: about 30 s on 2 cores)")
+        status = console.status("loading the step loop (the first run after install compiles it: ~30 s on 2 cores)")
         status.start()
     try:
         while thread.is_alive():

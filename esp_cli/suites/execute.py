@@ -181,7 +181,9 @@ class Context:
             ts = frame_of(columns, run)
             row = _row(spec, self.vehicle, run, "failed", details, config | {"error": str(exc)})
         if self.store_dir is not None:
-            store.write_run(self.store_dir, row, columns)  # the frame's columns, without pandas' lookups
+            # the frame's columns, without pandas' lookups; the row keeps the file's size and sha256, so
+            # that a change of the row alone (a series' verdict) can rewrite the row alone
+            row.update(store.write_run(self.store_dir, row, columns))
         if on_run is not None:
             on_run(row, False)
         return RunResult(row, ts)

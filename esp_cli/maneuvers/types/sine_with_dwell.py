@@ -66,9 +66,7 @@ def execute(ctx):
         for n, r in series_runs:
             if n == name and r.row.get("series_verdict") != verdict:
                 r.row["series_verdict"] = verdict
-                if ctx.store_dir is not None and not r.skipped:
-                    store.write_run(ctx.store_dir, r.row, r.timeseries)
-                elif ctx.store_dir is not None:  # stored before: only its row changes, its timeseries stays
+                if ctx.store_dir is not None:  # stored (now or before): only its row changes
                     store.rewrite_row(ctx.store_dir, r.row)
     return results + [r for _, r in series_runs]
 

@@ -87,9 +87,7 @@ def sis_a(ctx, keys=None):
         for result, _ in runs:
             if result.row.get("series_verdict") != NO_A:
                 result.row["series_verdict"] = NO_A
-                if ctx.store_dir is not None and not result.skipped:
-                    store.write_run(ctx.store_dir, result.row, result.timeseries)
-                elif ctx.store_dir is not None:  # stored before: the verdict is a row change only
+                if ctx.store_dir is not None:  # stored (now or before): the verdict is a row change only
                     store.rewrite_row(ctx.store_dir, result.row)
         return None, [r for r, _ in runs]
     return float(np.mean(np.abs(values))), [r for r, _ in runs]
