@@ -124,7 +124,9 @@ def main() -> None:
         suite.write_text(yaml.safe_dump(SUITE))
         _, count, _ = timed(suite, folder / "warm", 1)  # compilation or cache load, table
         calls = captured_simulations(suite, folder / "capture")
-        assert len(calls) == count, (len(calls), count)
+        # every run simulates once; some maneuver types simulate a helper run too (a reference without
+        # ESP): it is the suite's work, and the pure simulation repeats it as well
+        assert len(calls) >= count, (len(calls), count)
         # (machine capacity, 1-process wall, N-process wall, pure simulation wall, and CPU seconds of
         # the pure simulation and of the 1-process suite: on a machine other work shares, the CPU
         # ratio is the steadier one)
