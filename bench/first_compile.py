@@ -41,6 +41,10 @@ from esp_cli.suites import plan
 from esp_cli.suites.execute import warm_up
 from esp_cli.suites.spec import resolve_maneuver
 assert warm_up(plan(resolve_maneuver("iso3888_1_100kmh"), None, ["direct"])[0]), "nothing was compiled"
+if sys.argv[1] == "esp":  # the controller's step came from the second process, or the figure means nothing
+    from esp_cli.esp.controller import controller_step
+    stats = controller_step.stats
+    assert sum(stats.cache_hits.values()) >= 1 and not sum(stats.cache_misses.values()), stats
 """
 
 

@@ -15,13 +15,18 @@ contact                 :func:`.plant.contact` for the four wheels (toe, slip ve
                         steering and loads
 ABS and brakes          :func:`.plant.abs_reference_stage` and :func:`.plant.brakes` x 4
 powertrain and wheels   :func:`.plant.powertrain` and :func:`.plant.wheels`
-whole step              :func:`.plant.plant_step` itself, stepping on (not from recordings)
+whole step              :func:`.plant.plant_step` itself, stepping on (not from recordings), with
+                        every pure output published on every step (the step loop publishes them
+                        only on its record and controller steps)
 ======================  ====================================================================
 
 Stages timed apart run without the data dependencies that chain them inside a step (the
 processor overlaps independent calls), so their sum can fall short of the whole step; the
-difference is printed as "rest". The last line sets the step against the 3000x real-time target of
-issue 17 (333 ns per 1 ms step for the plant, driver, sensors and ESP together).
+difference is printed as "rest" (chassis, integration and the record's writes, less what the
+processor overlaps between stages and the stage loops' own overhead). Every output of a stage is
+summed into the loop's result, so that none of it is optimised away. The last line sets the step
+against the 3000x real-time target of the speed issue (333 ns per 1 ms step for the plant, driver,
+sensors and ESP together).
 Run: ``python bench/plant_profile.py [--runs N]``.
 """
 
@@ -85,7 +90,7 @@ def _tyres(states, plant):
                 f = mf_forces(
                     plant.tyre_r, load.fz[i], st[s.KAPPA + i], st[s.ALPHA + i], 1.0 / p.mu_nominal_r, side, False
                 )
-            acc += f.fx + f.fy + f.dx + f.dy
+            acc += f.fx + f.fy + f.dx + f.dy + f.kappa_lin + f.alpha_lin  # every output: nothing optimised away
     return acc
 
 
@@ -113,7 +118,8 @@ def _contact(states, act, plant, patches):
         load = pl.loads(body, st, p)
         for i in range(4):
             t = pl.contact(body, st, i, steer, load.fz[i], plant, 1.0, patches, DT, True)
-            acc += t.fx_body + t.fy_body + t.mz + t.kappa + t.alpha
+            acc += t.delta + t.mu + t.speed + t.vsx + t.slip + t.kappa + t.alpha + t.fx + t.fy
+            acc += t.fx_peak + t.fy_peak + t.fx_body + t.fy_body + t.mz + t.align
     return acc
 
 
@@ -126,7 +132,8 @@ def _brakes(states, act, plant):
         acc += ref.speed + ref.decel
         for i in range(4):
             b = pl.brakes(st, act[k], i, ref, plant, DT)
-            acc += b.pressure + b.ceiling + b.slip + b.mode
+            acc += b.mode + b.ceiling + b.pressure + b.target + b.p_lock + b.torque_max + b.mark + b.timer
+            acc += b.slip + b.wheel_decel + b.v_wheel
     return acc
 
 
@@ -213,7 +220,7 @@ def main() -> None:
     for name, r in results.items():
         parts = r["contact x 4 (with the tyre)"] + r["ABS reference + brakes x 4"] + r["powertrain + wheels"]
         print(
-            f"{name}: rest (chassis, integration, record, and what the stages overlap apart) "
+            f"{name}: rest (chassis, integration, record, less the overlap of the stages timed apart) "
             f"{r['whole step'] - parts:.0f} ns; plant alone at {1e6 / r['whole step']:.0f}x real time"
         )
     print(

@@ -243,15 +243,21 @@ def compiled_aside(caller, callee, args: tuple) -> Iterator[None]:
     40 in the controller's step, which the loop only calls (``@hot``, not inlined), and the loop's
     own typing reaches that call after about 8 s: on a second core the controller is compiled
     meanwhile. Inside this context, a miss of ``caller`` in numba's on-disk cache (a compilation is
-    coming; a hit starts nothing) starts ``python -m esp_cli.jit --compile-aside FILE``, which
-    compiles ``callee`` for the numba types of ``args`` into the same on-disk cache; the first time
-    ``caller``'s compilation asks for ``callee``, it waits for that process (at most
-    ``ASIDE_WAIT_S``) and then finds it in the cache. Whatever goes wrong there (the process fails,
-    is slow, the types differ) ends the same way: this process compiles ``callee`` itself, as
-    without the context. The compiled code is numba's either way."""
+    coming; a hit starts nothing) starts ``python -P -m esp_cli.jit --compile-aside FILE`` (this
+    process's ``esp_cli`` first on its path), which compiles ``callee`` for the numba types of
+    ``args`` into the same on-disk cache; the first time ``caller``'s compilation asks for ``callee``
+    with those types, it waits for that process (at most ``ASIDE_WAIT_S``) and then finds it in the
+    cache. Whatever goes wrong there (the process cannot start, fails, is slow, other types are
+    asked for) ends the same way: this process compiles ``callee`` itself, as without the context.
+    The second process is never killed while it may be writing numba's cache (an index written
+    before its data file): at the context's end it is waited for, and killed only past
+    ``ASIDE_WAIT_S``. Nothing starts with one core, or with the JIT off. The compiled code is
+    numba's either way."""
     import os
 
-    if not COMPILE_ASIDE or os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
+    disabled = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if not COMPILE_ASIDE or disabled or cores < 2:
         yield
         return
     caller, callee = _dispatcher(caller), _dispatcher(callee)
@@ -263,33 +269,58 @@ def compiled_aside(caller, callee, args: tuple) -> Iterator[None]:
 
     def load_overload(sig, target_context):
         found = type(cache).load_overload(cache, sig, target_context)
-        if found is None and "process" not in child:
-            child["process"] = _start_aside(callee, args)
+        if found is None and "started" not in child:
+            child["started"] = True
+            child.update(_start_aside(callee, args) or {})
         return found
 
     def compile_callee(sig):
-        process = child.pop("process", None)
-        if process is not None:
+        process = child.get("process")
+        if process is not None and not child.get("waited") and tuple(sig) == child["types"]:
+            child["waited"] = True
             try:
                 process.wait(timeout=ASIDE_WAIT_S)
-            except Exception:  # noqa: BLE001 - too slow or gone: compile here, as without the context
-                process.kill()
+            except Exception:  # noqa: BLE001 - too slow: compile here too (it is left to finish its write)
+                pass
         return type(callee).compile(callee, sig)
 
-    cache.load_overload = load_overload  # instance attributes shadow the methods for this context
-    callee.compile = compile_callee
-    try:
-        yield
-    finally:
-        del cache.load_overload, callee.compile
-        process = child.pop("process", None)
-        if process is not None and process.poll() is None:  # the caller never reached the callee
+    with _ASIDE_LOCK:  # one context at a time: each installs and removes the same two attributes
+        try:
+            cache.load_overload = load_overload  # instance attributes shadow the methods for this context
+            callee.compile = compile_callee
+            yield
+        finally:
+            vars(cache).pop("load_overload", None)
+            vars(callee).pop("compile", None)
+            _end_aside(child)
+
+
+_ASIDE_LOCK = threading.RLock()
+
+
+def _end_aside(child: dict[str, Any]) -> None:
+    """Let the second process finish (it may be writing numba's cache), kill it only past
+    ``ASIDE_WAIT_S``, and remove its job file if it did not."""
+    import contextlib
+    import os
+
+    process = child.get("process")
+    if process is not None:
+        try:
+            process.wait(timeout=ASIDE_WAIT_S)
+        except BaseException:  # too slow, or interrupted while waiting: end it
             process.kill()
             process.wait()
+            raise
+        finally:
+            with contextlib.suppress(OSError):
+                os.unlink(child["job"])
 
 
-def _start_aside(callee, args: tuple):
-    """Start the process that compiles ``callee`` for the types of ``args`` (:func:`compiled_aside`)."""
+def _start_aside(callee, args: tuple) -> dict[str, Any] | None:
+    """Start the process that compiles ``callee`` for the types of ``args`` (:func:`compiled_aside`):
+    its ``process``, ``job`` file and the ``types`` it compiles; None if it cannot be started."""
+    import contextlib
     import os
     import pickle
     import subprocess
@@ -297,25 +328,46 @@ def _start_aside(callee, args: tuple):
 
     from numba import typeof
 
-    job = {
-        "module": callee.py_func.__module__,
-        "qualname": callee.py_func.__qualname__,
-        "args": args,
-        "types": [str(typeof(a)) for a in args],
-    }
-    handle, name = tempfile.mkstemp(prefix="esp-compile-aside-", suffix=".pickle")
-    with os.fdopen(handle, "wb") as file:
-        pickle.dump(job, file)
-    command = [sys.executable, "-m", "esp_cli.jit", "--compile-aside", name]
-    return subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    name = None
+    try:
+        types = tuple(typeof(a) for a in args)
+        job = {
+            "module": callee.py_func.__module__,
+            "qualname": callee.py_func.__qualname__,
+            "args": args,
+            "types": [str(t) for t in types],
+        }
+        handle, name = tempfile.mkstemp(prefix="esp-compile-aside-", suffix=".pickle")
+        with os.fdopen(handle, "wb") as file:
+            pickle.dump(job, file)
+        package_root = str(Path(__file__).resolve().parent.parent)  # this esp_cli, not another on the path
+        env = {
+            **os.environ,
+            "PYTHONPATH": os.pathsep.join(p for p in (package_root, os.environ.get("PYTHONPATH")) if p),
+        }
+        command = [sys.executable, "-P", "-m", "esp_cli.jit", "--compile-aside", name, str(os.getpid())]
+        process = subprocess.Popen(
+            command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env
+        )
+    except Exception:  # noqa: BLE001 - untypable or unpicklable arguments, no interpreter, no temp space
+        if name is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(name)
+        return None
+    return {"process": process, "job": name, "types": types}
 
 
-def _compile_aside_main(path: str) -> int:
-    """The second process of :func:`compiled_aside`: compile the job in ``path`` (and delete it).
-    Exit code 0: compiled or loaded into numba's cache; 3: the arguments' types differ here."""
+def _compile_aside_main(path: str, parent: int | None = None) -> int:
+    """The second process of :func:`compiled_aside`: compile the job in ``path`` (and delete it);
+    it ends with process ``parent``. Exit code 0: compiled or loaded into numba's cache; 3: the
+    arguments' types differ here."""
     import os
     import pickle
 
+    if parent is not None:
+        from .processes import die_with_parent
+
+        die_with_parent(parent)
     try:
         with open(path, "rb") as file:
             job = pickle.load(file)
@@ -343,8 +395,8 @@ def clear_cache() -> int:
 
 if __name__ == "__main__" and "--clear" in sys.argv:
     print(f"removed {clear_cache()} cache files")
-elif __name__ == "__main__" and len(sys.argv) == 3 and sys.argv[1] == "--compile-aside":
+elif __name__ == "__main__" and len(sys.argv) in (3, 4) and sys.argv[1] == "--compile-aside":
     # run as a script: the package's own module holds the stand-ins, not this __main__ copy
     from esp_cli import jit as _package_jit
 
-    sys.exit(_package_jit._compile_aside_main(sys.argv[2]))
+    sys.exit(_package_jit._compile_aside_main(sys.argv[2], int(sys.argv[3]) if len(sys.argv) == 4 else None))

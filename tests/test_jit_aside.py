@@ -45,6 +45,8 @@ started = []
 original = jit._start_aside
 jit._start_aside = lambda callee, args: started.append(1) or original(callee, args)
 from asidepkg import caller, callee, Gain
+if sys.argv[1] == "nostart":  # the second process cannot start: this one must compile as without it
+    sys.executable = "/nonexistent/python"
 a = np.arange(10.0)[::2] if sys.argv[1] == "strided" else np.arange(5.0)
 g = Gain(2.0)
 with jit.compiled_aside(caller, callee, (a, g)):
@@ -56,12 +58,14 @@ print(json.dumps({"result": result, "started": len(started), "hits": sum(stats.c
 
 
 def _run(tmp_path: Path, kind: str) -> dict:
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    (tmp_path / "tmp").mkdir(exist_ok=True)  # the job files' folder: empty after every run
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "TMPDIR": str(tmp_path / "tmp")}
     env.pop("NUMBA_DISABLE_JIT", None)
     env["PYTHONPATH"] = os.pathsep.join([str(tmp_path), env.get("PYTHONPATH", "")])
     done = subprocess.run(
         [sys.executable, "-c", SCRIPT, kind], env=env, capture_output=True, text=True, timeout=300, check=True
     )
+    assert list((tmp_path / "tmp").iterdir()) == []
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
@@ -90,3 +94,11 @@ def test_types_the_second_process_cannot_make_are_compiled_here(package: Path) -
     assert out["result"] == 2.0 * (0 + 2 + 4 + 6 + 8) + 1.0  # 41
     assert out["started"] == 1
     assert (out["hits"], out["misses"]) == (0, 1), out
+
+
+@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"), reason="compiles")
+def test_a_second_process_that_cannot_start_changes_nothing(package: Path) -> None:
+    out = _run(package, "nostart")
+    assert out["result"] == 21.0
+    assert out["started"] == 1  # tried
+    assert (out["hits"], out["misses"]) == (0, 1), out  # and compiled here

@@ -174,9 +174,12 @@ def test_shared_preparation_keeps_apart_what_differs_and_holds_at_most_shared_ma
     other_car = replace(base, vehicle_overrides=(("masses.mass", 1900.0),))
     monkeypatch.setattr(execute, "SHARED_MAX", 2)
     with execute.shared_preparation():
-        a, b, c = (execute.prepare(spec, None) for spec in (base, other_esp, other_car))
-        assert len(execute._SHARED) == 2  # noqa: SLF001 - the oldest (base) dropped
-        again = execute.prepare(base, None)  # built anew, equal to the first
+        a, b = (execute.prepare(spec, None) for spec in (base, other_esp))
+        assert execute.prepare(base, None).controller is a.controller  # used again: now the most recent
+        c = execute.prepare(other_car, None)  # drops the least recently used: other_esp, not base
+        assert len(execute._SHARED) == 2  # noqa: SLF001
+        assert execute.prepare(base, None).controller is a.controller
+        again = execute.prepare(other_esp, None)  # built anew, equal to the first
     assert a.controller.params.m_th != b.controller.params.m_th == 900.0
     assert c.plant.p.mass == 1900.0 != a.plant.p.mass
-    assert again.controller is not a.controller and again.controller.params == a.controller.params
+    assert again.controller is not b.controller and again.controller.params == b.controller.params

@@ -13,7 +13,7 @@ import json
 import math
 from collections import OrderedDict
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager, nullcontext
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -204,11 +204,12 @@ def table_digest(spec: RunSpec) -> str | None:
     return vehicles.file_digest(table_file(spec.vehicle_file, vehicle))
 
 
-# While a suite runs (:func:`shared_preparation`): what its specifications share, by _share_key, the
-# most recently used SHARED_MAX of them (a Monte Carlo suite has a key per sample, about 34 kB each,
-# measured; plans come sample by sample, so a sample's variants still share)
+# While a suite runs (:func:`shared_preparation`): what its specifications share, by _share_key (the
+# same car, variant and esp overrides across maneuvers and grid points), the most recently used
+# SHARED_MAX of them: a Monte Carlo suite has a key per sample and variant, 35-65 kB each (measured),
+# so at most about 65 MB; with more keys than that per maneuver a suite rebuilds them (1-3 ms each)
 _SHARED: OrderedDict | None = None
-SHARED_MAX = 128
+SHARED_MAX = 1024
 
 
 @contextmanager
@@ -281,9 +282,9 @@ def warm_up(spec: RunSpec) -> bool:
     esp = no_esp(rows) if ctx.controller is None else fresh(ctx.controller, rows, rows)
     stats = getattr(run_loop, "stats", None)  # absent with NUMBA_DISABLE_JIT=1
     before = sum(stats.cache_misses.values()) if stats is not None else 0
-    # a cold compilation compiles the controller's step in a second process meanwhile (jit.compiled_aside)
-    aside = compiled_aside(run_loop, controller_step, controller_call(esp)) if esp.every > 0 else nullcontext()
-    with aside:
+    # a cold compilation compiles the controller's step in a second process meanwhile (jit.compiled_aside;
+    # the loop without ESP calls it with the same types, so 'none' gets it too)
+    with compiled_aside(run_loop, controller_step, controller_call(esp)):
         simulate_setup(ctx.plant, setup, spec.maneuver.road.mu, driver_params(spec, ctx.vehicle, ctx.plant), 1, esp)
     return stats is not None and sum(stats.cache_misses.values()) > before
 
