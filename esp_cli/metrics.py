@@ -44,7 +44,12 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 
 if TYPE_CHECKING:  # a run's frame is pandas; the module loads without it (esp check loads the maneuver types)
+    from typing import TypeAlias
+
     import pandas as pd
+
+    # a run's trace: the timeseries frame, or its columns as a mapping of name to 1-D array (column())
+    Trace: TypeAlias = pd.DataFrame | Mapping[str, np.ndarray]
 
 from .constants import G  # the g of every "x g" figure here (STANDARDS §1 uses 0.3 g = 2.943 m/s^2)
 
@@ -94,11 +99,25 @@ class Gate(Protocol):
 # ---------------------------------------------------------------------------------------
 
 
-def _col(ts: pd.DataFrame, name: str) -> np.ndarray:
-    """Column ``name`` of ``ts`` as a float array; a KeyError names the missing column."""
-    if name not in ts.columns:
-        raise KeyError(f"time series has no column {name!r} (columns: {', '.join(map(str, ts.columns))})")
-    return ts[name].to_numpy(dtype=float)
+def column(ts: Trace, name: str) -> np.ndarray:
+    """Column ``name`` of ``ts`` as a float array; a KeyError names the missing column.
+
+    ``ts`` is the timeseries frame, or its columns as a mapping of name to 1-D array (what the suite
+    builds the frame from: a pandas column lookup costs about 50 us, some 40 of them a run)."""
+    if name not in ts:
+        names = ts.columns if hasattr(ts, "columns") else ts.keys()
+        raise KeyError(f"time series has no column {name!r} (columns: {', '.join(map(str, names))})")
+    if hasattr(ts, "columns"):  # a frame: pandas' conversion, as ever (nullable columns included)
+        return ts[name].to_numpy(dtype=float)
+    return np.asarray(ts[name], dtype=float)
+
+
+_col = column
+
+
+def _rows(ts: Trace) -> int:
+    """The number of samples of a frame or of a mapping of columns."""
+    return len(ts) if hasattr(ts, "columns") else len(_col(ts, "t"))
 
 
 def _evaluate(fn: PathFunction, x: np.ndarray) -> np.ndarray:
@@ -206,7 +225,7 @@ def zero_phase_lowpass(y: np.ndarray, fs: float, cutoff_hz: float, order: int = 
 
 
 def status(
-    ts: pd.DataFrame,
+    ts: Trace,
     path_heading: PathFunction | None = None,
     beta_limit_deg: float = 20.0,
     heading_limit_deg: float = 90.0,
@@ -237,20 +256,20 @@ def status(
     return RUN_OK
 
 
-def _moving(ts: pd.DataFrame, min_speed: float) -> np.ndarray:
+def _moving(ts: Trace, min_speed: float) -> np.ndarray:
     """Mask of the samples at which the car moves faster than ``min_speed`` (m/s)."""
     if "v" in ts:
         return _col(ts, "v") > min_speed
     return np.hypot(_col(ts, "vx"), _col(ts, "vy")) > min_speed
 
 
-def _max_abs_beta_deg(ts: pd.DataFrame, min_speed: float = 2.0) -> float:
+def _max_abs_beta_deg(ts: Trace, min_speed: float = 2.0) -> float:
     """max |beta| (deg) while the car moves faster than ``min_speed`` (m/s); 0 if it never does."""
     beta = _col(ts, "beta")[_moving(ts, min_speed)]
     return math.degrees(float(np.nanmax(np.abs(beta)))) if beta.size else 0.0
 
 
-def general_metrics(ts: pd.DataFrame) -> Metrics:
+def general_metrics(ts: Trace) -> Metrics:
     """Peaks of a run, over the whole record.
 
     * ``max_abs_ay_mps2`` — max |a_y| (m/s^2, body frame);
@@ -807,7 +826,7 @@ def active_time(t: np.ndarray, active: np.ndarray) -> float:
     return float(on.sum() * _sample_step(t))
 
 
-def max_esp_pressure_bar(ts: pd.DataFrame, rear_pressure_ratio: float = 1.0) -> float:
+def max_esp_pressure_bar(ts: Trace, rear_pressure_ratio: float = 1.0) -> float:
     """The largest brake pressure (bar) the ESP put on any wheel: over the samples and wheels,
     max(0, p_i - p_driver,i), with p_driver,i the master-cylinder pressure ``p_mc_bar`` at the
     front wheels and ``rear_pressure_ratio`` times it at the rear (the plant brakes each wheel with
@@ -818,17 +837,17 @@ def max_esp_pressure_bar(ts: pd.DataFrame, rear_pressure_ratio: float = 1.0) -> 
     for a run without ESP (``m_control`` all missing)."""
     if "m_control" in ts and not np.isfinite(_col(ts, "m_control")).any():
         return 0.0
-    driver = _col(ts, "p_mc_bar") if "p_mc_bar" in ts else np.zeros(len(ts))
+    driver = _col(ts, "p_mc_bar") if "p_mc_bar" in ts else np.zeros(_rows(ts))
     driver = np.where(driver > _NO_DRIVER_BAR, driver, 0.0)
     excess = [
         _col(ts, f"p_{w}_bar") - driver * (1.0 if w in ("fl", "fr") else rear_pressure_ratio)
         for w in ("fl", "fr", "rl", "rr")
     ]
-    peak = float(np.nanmax(np.column_stack(excess))) if len(ts) else 0.0
+    peak = float(np.nanmax(np.column_stack(excess))) if _rows(ts) else 0.0
     return max(peak, 0.0) if math.isfinite(peak) else 0.0
 
 
-def intervention_metrics(ts: pd.DataFrame, rear_pressure_ratio: float = 1.0) -> Metrics:
+def intervention_metrics(ts: Trace, rear_pressure_ratio: float = 1.0) -> Metrics:
     """``esp_activations`` (int, :func:`esp_interventions`), ``esp_active_s`` (:func:`active_time`)
     and ``max_esp_pressure_bar`` (:func:`max_esp_pressure_bar`) of a run (none: 0, 0 s, 0 bar)."""
     t = _col(ts, "t")

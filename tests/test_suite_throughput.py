@@ -183,3 +183,34 @@ def test_shared_preparation_keeps_apart_what_differs_and_holds_at_most_shared_ma
     assert a.controller.params.m_th != b.controller.params.m_th == 900.0
     assert c.plant.p.mass == 1900.0 != a.plant.p.mass
     assert again.controller is not b.controller and again.controller.params == b.controller.params
+
+
+def _same(a: dict, b: dict) -> bool:
+    """Equal dicts, NaN equal to NaN."""
+    return a.keys() == b.keys() and all(
+        x == y or (isinstance(x, float) and isinstance(y, float) and np.isnan(x) and np.isnan(y))
+        for x, y in ((a[k], b[k]) for k in a)
+    )
+
+
+@pytest.mark.parametrize("with_esp", [True, False])
+def test_the_figures_every_run_has_are_the_same_from_the_columns_as_from_the_frame(with_esp):
+    """Context.single reads status, general, ESP and intervention figures from the columns (no pandas
+    lookups): the very values the frame gives, the frame being what a stored run reads back as."""
+    records, esp = _records(400, 5)
+    records[:, SENSOR_NAMES.index("v")] = np.abs(records[:, SENSOR_NAMES.index("v")]) * 20.0  # moving
+    records[:, SENSOR_NAMES.index("t")] = np.arange(400) * 0.01
+    esp = esp if with_esp else None
+    columns = execute.timeseries_columns(records, esp)
+    frame = execute.frame_of(columns, "r1")
+    ctx = execute.prepare(_spec("iso3888_1_100kmh.yaml", "direct"), None)
+    for figures in (
+        lambda ts: {"status": metrics.status(ts)},
+        metrics.general_metrics,
+        lambda ts: metrics.intervention_metrics(ts, 0.7),
+        lambda ts: execute.esp_metrics(ts, ctx.esp_vehicle, ctx.esp_plant, 20.0),
+    ):
+        from_frame, from_columns = figures(frame), figures(columns)
+        assert _same(from_frame, from_columns), (from_frame, from_columns)
+    with pytest.raises(KeyError, match="no column 'nope'"):
+        metrics.column(columns, "nope")

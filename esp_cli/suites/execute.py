@@ -162,14 +162,16 @@ class Context:
             )
             columns = timeseries_columns(records, esp_records)
             ts = frame_of(columns, run)
-            status = run_status(code, ts, setup)
+            # the figures every run has, read from the columns (the frame's own, unedited yet): no
+            # pandas lookup per column; the maneuver type's compute gets the frame
+            status = run_status(code, columns, setup)
             row = _row(spec, self.vehicle, run, status, details, config)
-            row.update(metrics.general_metrics(ts))
+            row.update(metrics.general_metrics(columns))
             v_ch = esp.params.v_ch if esp.every > 0 else characteristic_speed(self.esp_vehicle, self.esp_plant)
             # judged against the nominal car's reference, for every variant alike
-            row.update(esp_metrics(ts, self.esp_vehicle, self.esp_plant, v_ch))
+            row.update(esp_metrics(columns, self.esp_vehicle, self.esp_plant, v_ch))
             # how often, how long and how hard the ESP intervened (the simulated car's brakes)
-            row.update(metrics.intervention_metrics(ts, self.vehicle.brakes.rear_pressure_ratio))
+            row.update(metrics.intervention_metrics(columns, self.vehicle.brakes.rear_pressure_ratio))
             computed = compute(ts, status)
             annotations = computed.pop("annotations", None)
             if annotations:
@@ -431,7 +433,7 @@ def to_timeseries(records: np.ndarray, run: str, esp_records: np.ndarray | None 
     return frame_of(timeseries_columns(records, esp_records), run)
 
 
-def esp_metrics(ts: pd.DataFrame, vehicle, plant, v_ch: float) -> dict:
+def esp_metrics(ts: metrics.Trace, vehicle, plant, v_ch: float) -> dict:
     """Comparison figures of a run, the same for every variant (none included):
     ABS-active time (the ESP's activations, active time and pressure:
     :func:`esp_cli.metrics.intervention_metrics`), steering-wheel travel, peak control torque, lowest torque
@@ -442,15 +444,15 @@ def esp_metrics(ts: pd.DataFrame, vehicle, plant, v_ch: float) -> dict:
     controller read at its last sample, beta the plant's at the output instant) and
     ``fault_detected_s``, the time from the run's start (s, to the output rate's resolution) at
     which a sensor fault switched the ESP off, with its reason ``esp_fault``."""
-    t = ts["t"].to_numpy()
+    t = metrics.column(ts, "t")
     if t.size < 2:
         return {}
     dt = float(np.median(np.diff(t)))
     g = vehicle.geometry
     st = single_track(vehicle, plant)
     r_ref, _ = single_track_reference_series(
-        np.ascontiguousarray(ts["v"].to_numpy(), dtype=float),
-        np.ascontiguousarray(ts["delta_sw"].to_numpy(), dtype=float),
+        np.ascontiguousarray(metrics.column(ts, "v"), dtype=float),
+        np.ascontiguousarray(metrics.column(ts, "delta_sw"), dtype=float),
         1.0,
         vehicle.steering.ratio,
         g.wheelbase,
@@ -462,17 +464,16 @@ def esp_metrics(ts: pd.DataFrame, vehicle, plant, v_ch: float) -> dict:
         0.8,
         0.02,
     )
-    moving = ts["v"].to_numpy() > 2.0
-    outside = moving & (
-        (np.abs(ts["beta"].to_numpy()) > STABLE_BETA) | (np.abs(ts["yaw_rate"].to_numpy() - r_ref) > STABLE_YAW_ERROR)
-    )
+    moving = metrics.column(ts, "v") > 2.0
+    beta_off = np.abs(metrics.column(ts, "beta")) > STABLE_BETA
+    outside = moving & (beta_off | (np.abs(metrics.column(ts, "yaw_rate") - r_ref) > STABLE_YAW_ERROR))
     # the four wheels' flags column by column: a frame of the four costs pandas 50 times as much
-    abs_active = np.maximum.reduce([ts[f"abs_{w}"].to_numpy() for w in ("fl", "fr", "rl", "rr")]) > 0.5
-    limit = ts["engine_torque_limit"].to_numpy()
-    m = ts["m_control"].to_numpy()
-    active = ts["esp_active"].to_numpy()
-    error = np.abs(ts["beta"].to_numpy() - ts["beta_est"].to_numpy())[active]
-    code = np.nan_to_num(ts["esp_fault"].to_numpy())
+    abs_active = np.maximum.reduce([metrics.column(ts, f"abs_{w}") for w in ("fl", "fr", "rl", "rr")]) > 0.5
+    limit = metrics.column(ts, "engine_torque_limit")
+    m = metrics.column(ts, "m_control")
+    active = metrics.column(ts, "esp_active") > 0.5  # a mask (the column is bool)
+    error = np.abs(metrics.column(ts, "beta") - metrics.column(ts, "beta_est"))[active]
+    code = np.nan_to_num(metrics.column(ts, "esp_fault"))
     faulted = np.flatnonzero(code > 0.5)
     return {
         "max_abs_beta_error_deg": math.degrees(float(np.nanmax(error))) if np.isfinite(error).any() else None,
@@ -480,7 +481,7 @@ def esp_metrics(ts: pd.DataFrame, vehicle, plant, v_ch: float) -> dict:
         "esp_fault": FAULT_REASONS[int(code[faulted[0]])] if faulted.size else None,
         "abs_active_s": float(abs_active.sum() * dt),
         "stabilisation_time_s": float(t[outside][-1] - t[0]) if outside.any() else 0.0,
-        "swa_travel_deg": math.degrees(float(np.abs(np.diff(ts["delta_sw"].to_numpy())).sum())),
+        "swa_travel_deg": math.degrees(float(np.abs(np.diff(metrics.column(ts, "delta_sw"))).sum())),
         "max_abs_m_control_nm": float(np.nanmax(np.abs(m))) if np.isfinite(m).any() else None,
         "min_engine_torque_limit_nm": float(np.nanmin(limit)) if np.isfinite(limit).any() else None,
     }
@@ -523,7 +524,7 @@ def _row(spec: RunSpec, vehicle, run: str, status: str, details: dict, config: d
     }
 
 
-def run_status(status_code: int, ts: pd.DataFrame, setup: Setup) -> str:
+def run_status(status_code: int, ts: metrics.Trace, setup: Setup) -> str:
     """diverged, or DESIGN §4.6's spun/ok; open-loop runs without a path are judged by side
     slip alone (a J-turn or a circle turns the car on purpose)."""
     if status_code != STATUS_OK:
