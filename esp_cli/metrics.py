@@ -117,7 +117,7 @@ _col = column
 
 def _rows(ts: Trace) -> int:
     """The number of samples of a frame or of a mapping of columns."""
-    return len(ts) if hasattr(ts, "columns") else len(_col(ts, "t"))
+    return len(ts) if hasattr(ts, "columns") else len(next(iter(ts.values()), ()))
 
 
 def _evaluate(fn: PathFunction, x: np.ndarray) -> np.ndarray:

@@ -931,7 +931,13 @@ def rewrite_row(store: Path | str, row: Mapping[str, Any]) -> None:
     if not _timeseries_file(store, run_id).is_file():
         raise InputError(store, None, f"run {run_id} has no timeseries: its row is not rewritten")
     _write_atomic(_encode(table), _run_file(store, run_id))
-    _remember(store, run_id, table)
+    # indexed as whole only if its timeseries still is the file the row records (a stat and a sha256):
+    # a file changed since (outside esp) is then found by the next run's check, not trusted by stamp
+    size, digest = row.get("timeseries_bytes"), row.get("timeseries_sha256")
+    if size is None or digest is None or _timeseries_problem(store, run_id, size, digest) is None:
+        _remember(store, run_id, table)
+    else:
+        written_entry(store, run_id)  # nor by the entry its first write left
 
 
 # --------------------------------------------------------------------------- reading

@@ -214,3 +214,21 @@ def test_the_figures_every_run_has_are_the_same_from_the_columns_as_from_the_fra
         assert _same(from_frame, from_columns), (from_frame, from_columns)
     with pytest.raises(KeyError, match="no column 'nope'"):
         metrics.column(columns, "nope")
+
+
+def test_a_row_rewritten_over_a_changed_timeseries_is_not_indexed_as_whole(tmp_path):
+    """rewrite_row (a series' verdict) checks the timeseries against the size and sha256 the row
+    records before it indexes the run: a file changed since its write must be found by the next
+    run's check, not trusted by its stamps."""
+    records, esp = _records(50, 6)
+    row = dict(ROW)
+    row.update(store.write_run(tmp_path, row, execute.timeseries_columns(records, esp)))
+    assert store.written_entry(tmp_path, "r1") is not None  # a write is indexed
+    store.rewrite_row(tmp_path, dict(row, series_verdict="pass"))
+    assert store.written_entry(tmp_path, "r1") is not None  # a row change over the same file too
+    other, _ = _records(50, 7)
+    store.write_run(tmp_path / "b", dict(ROW), execute.timeseries_columns(other, esp))
+    (tmp_path / "timeseries" / "r1.parquet").write_bytes((tmp_path / "b" / "timeseries" / "r1.parquet").read_bytes())
+    store.rewrite_row(tmp_path, dict(row, series_verdict="fail"))
+    assert store.written_entry(tmp_path, "r1") is None  # not indexed as whole
+    assert [d.run_id for d in store.verify(tmp_path)] == ["r1"]
