@@ -930,6 +930,9 @@ def rewrite_row(store: Path | str, row: Mapping[str, Any]) -> None:
     run_id = table.column("run_id")[0].as_py()
     if not _timeseries_file(store, run_id).is_file():
         raise InputError(store, None, f"run {run_id} has no timeseries: its row is not rewritten")
+    kept = _keep_nulls(_run_file(store, run_id), row)
+    if kept is not row:
+        table = _run_table(kept)
     _write_atomic(_encode(table), _run_file(store, run_id))
     # indexed as whole only if its timeseries still is the file the row records (a stat and a sha256):
     # a file changed since (outside esp) is then found by the next run's check, not trusted by stamp
@@ -938,6 +941,21 @@ def rewrite_row(store: Path | str, row: Mapping[str, Any]) -> None:
         _remember(store, run_id, table)
     else:
         written_entry(store, run_id)  # nor by the entry its first write left
+
+
+def _keep_nulls(run_file: Path, row: Mapping[str, Any]) -> Mapping[str, Any]:
+    """``row`` with None where it has NaN and the stored row ``run_file`` has null: a row read back
+    through pandas (:func:`read_run`) turns null floats into NaN, and a rewrite of its other keys
+    must not store them as NaN (SQL's IS NULL and the index would see a value). ``row`` itself when
+    nothing changes or there is no readable stored row."""
+    import pyarrow.parquet as pq
+
+    try:
+        old = pq.read_table(run_file).to_pylist()[0]
+    except (OSError, pa.ArrowException, IndexError):
+        return row
+    nulls = [k for k, v in row.items() if isinstance(v, float) and math.isnan(v) and k in old and old[k] is None]
+    return {**row, **dict.fromkeys(nulls)} if nulls else row
 
 
 # --------------------------------------------------------------------------- reading

@@ -232,3 +232,22 @@ def test_a_row_rewritten_over_a_changed_timeseries_is_not_indexed_as_whole(tmp_p
     store.rewrite_row(tmp_path, dict(row, series_verdict="fail"))
     assert store.written_entry(tmp_path, "r1") is None  # not indexed as whole
     assert [d.run_id for d in store.verify(tmp_path)] == ["r1"]
+
+
+def test_a_row_read_back_and_rewritten_keeps_its_nulls(tmp_path):
+    """read_run gives a null float as NaN (pandas); rewriting the row (a verdict, plan keys) must
+    store null again where it was null, and NaN where it was NaN."""
+    import pyarrow.parquet as pq
+
+    records, esp = _records(20, 8)
+    store.write_run(
+        tmp_path, dict(ROW, sis_a_deg=None, max_abs_beta_deg=float("nan")), execute.timeseries_columns(records, esp)
+    )
+    back = store.read_run(tmp_path, "r1")
+    assert np.isnan(back["sis_a_deg"]) and np.isnan(back["max_abs_beta_deg"])  # both NaN through pandas
+    store.rewrite_row(tmp_path, dict(back, series_verdict="pass"))
+    stored = pq.read_table(tmp_path / "runs" / "r1.parquet")
+    assert stored.column("sis_a_deg").null_count == 1  # still null
+    assert stored.column("max_abs_beta_deg").null_count == 0  # still a NaN value
+    assert np.isnan(stored.column("max_abs_beta_deg")[0].as_py())
+    assert stored.column("series_verdict")[0].as_py() == "pass"
