@@ -275,12 +275,14 @@ def compiled_aside(caller, callee, args: tuple) -> Iterator[None]:
         return found
 
     def compile_callee(sig):
+        import subprocess
+
         process = child.get("process")
         if process is not None and not child.get("waited") and tuple(sig) == child["types"]:
             child["waited"] = True
             try:
                 process.wait(timeout=ASIDE_WAIT_S)
-            except Exception:  # noqa: BLE001 - too slow: compile here too (it is left to finish its write)
+            except subprocess.TimeoutExpired:  # too slow: compile here too (it is left to finish its write)
                 pass
         return type(callee).compile(callee, sig)
 
@@ -303,12 +305,16 @@ def _end_aside(child: dict[str, Any]) -> None:
     ``ASIDE_WAIT_S``, and remove its job file if it did not."""
     import contextlib
     import os
+    import subprocess
 
     process = child.get("process")
     if process is not None:
         try:
             process.wait(timeout=ASIDE_WAIT_S)
-        except BaseException:  # too slow, or interrupted while waiting: end it
+        except subprocess.TimeoutExpired:  # too slow: end it (the caller has what it needs)
+            process.kill()
+            process.wait()
+        except BaseException:  # interrupted while waiting: end it, and let the interruption go on
             process.kill()
             process.wait()
             raise

@@ -47,6 +47,8 @@ jit._start_aside = lambda callee, args: started.append(1) or original(callee, ar
 from asidepkg import caller, callee, Gain
 if sys.argv[1] == "nostart":  # the second process cannot start: this one must compile as without it
     sys.executable = "/nonexistent/python"
+if sys.argv[1] == "impatient":  # the second process too slow: this one compiles, the context ends quietly
+    jit.ASIDE_WAIT_S = 0.01
 a = np.arange(10.0)[::2] if sys.argv[1] == "strided" else np.arange(5.0)
 g = Gain(2.0)
 with jit.compiled_aside(caller, callee, (a, g)):
@@ -102,3 +104,11 @@ def test_a_second_process_that_cannot_start_changes_nothing(package: Path) -> No
     assert out["result"] == 21.0
     assert out["started"] == 1  # tried
     assert (out["hits"], out["misses"]) == (0, 1), out  # and compiled here
+
+
+@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"), reason="compiles")
+def test_a_second_process_past_its_time_is_ended_and_changes_nothing(package: Path) -> None:
+    out = _run(package, "impatient")  # 10 ms: still starting when the caller asks for the callee
+    assert out["result"] == 21.0
+    assert out["started"] == 1
+    assert (out["hits"], out["misses"]) == (0, 1), out  # compiled here, no error out of the context
