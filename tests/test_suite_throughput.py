@@ -186,9 +186,9 @@ def test_shared_preparation_keeps_apart_what_differs_and_holds_at_most_shared_ma
 
 
 def _same(a: dict, b: dict) -> bool:
-    """Equal dicts, NaN equal to NaN."""
+    """Equal dicts, value for value of the same type (an int is no float), NaN equal to NaN."""
     return a.keys() == b.keys() and all(
-        x == y or (isinstance(x, float) and isinstance(y, float) and np.isnan(x) and np.isnan(y))
+        type(x) is type(y) and (x == y or (isinstance(x, float) and np.isnan(x) and np.isnan(y)))
         for x, y in ((a[k], b[k]) for k in a)
     )
 
