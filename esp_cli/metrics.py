@@ -313,19 +313,20 @@ def body_corners(
 
 
 def _xy_within(cx: np.ndarray, cy: np.ndarray, x_start: float, x_end: float) -> tuple[np.ndarray, np.ndarray]:
-    """(x, y) of a piecewise-linear corner path at every point where its x lies in [x_start, x_end].
+    """(x, y) of piecewise-linear corner paths at every point where their x lies in [x_start, x_end].
 
     The samples inside and the points where a segment crosses x_start or x_end
     (interpolated): on each linear piece inside the gate the extreme y lies at one of these,
-    so a boundary crossed between samples is found too."""
+    so a boundary crossed between samples is found too. ``cx``, ``cy``: one path (1-D) or a
+    path per row (2-D: the four corners at once, a quarter of the numpy calls; the same points)."""
     inside = (cx >= x_start) & (cx <= x_end)
     xs, ys = [cx[inside]], [cy[inside]]
-    a, b = cx[:-1], cx[1:]
+    a, b = cx[..., :-1], cx[..., 1:]
     for level in (x_start, x_end):
         across = ((a - level) * (b - level) <= 0) & (a != b)
         frac = (level - a[across]) / (b[across] - a[across])
         xs.append(np.full(int(across.sum()), level))
-        ys.append(cy[:-1][across] + frac * (cy[1:][across] - cy[:-1][across]))
+        ys.append(cy[..., :-1][across] + frac * (cy[..., 1:][across] - cy[..., :-1][across]))
     return np.concatenate(xs), np.concatenate(ys)
 
 
@@ -342,11 +343,22 @@ def cone_hit_spans(
     paths are taken as linear between samples. Each (gate, side) counts once however many
     corners or samples cross it."""
     corners = body_corners(ts, body_length, body_width, body_centre_ahead)
+    cx = np.stack([c[0] for c in corners])  # the four corners' paths, one row each
+    cy = np.stack([c[1] for c in corners])
+    # each segment's x range, so that each gate looks only at the samples from the first to the last
+    # segment reaching into it: every sample inside and every crossing lies there (about 40 of a lane
+    # change's 2000 samples a gate; a segment between that never reaches in adds no point)
+    lo, hi = np.minimum(cx[:, :-1], cx[:, 1:]), np.maximum(cx[:, :-1], cx[:, 1:])
     hits: list[tuple[Any, str, float, float]] = []
     for gate in gates:
-        pairs = [_xy_within(cx, cy, gate.x_start, gate.x_end) for cx, cy in corners]
-        xs = np.concatenate([p[0] for p in pairs])
-        ys = np.concatenate([p[1] for p in pairs])
+        if cx.shape[1] >= 2:
+            reaching = np.flatnonzero(((hi >= gate.x_start) & (lo <= gate.x_end)).any(axis=0))
+            if reaching.size == 0:
+                continue
+            window = slice(int(reaching[0]), int(reaching[-1]) + 2)
+            xs, ys = _xy_within(cx[:, window], cy[:, window], gate.x_start, gate.x_end)
+        else:
+            xs, ys = _xy_within(cx, cy, gate.x_start, gate.x_end)
         for side, beyond in (("left", ys > gate.y_max), ("right", ys < gate.y_min)):
             if np.any(beyond):
                 hits.append((gate.section, side, float(xs[beyond].min()), float(xs[beyond].max())))

@@ -221,6 +221,45 @@ def test_lane_change_gate_shorter_than_a_sample_step():
     assert m.cone_hit_boundaries(straight_run(0.25, dt=0.05), gate, **BODY) == []
 
 
+def test_cone_hit_spans_of_a_car_that_backs_out_and_re_enters_match_a_dense_resampling():
+    # The CoG runs x = 10 + 25 sin(0.9 t) (through gate 1 [0, 15], out past it, back in, out
+    # below it, ...) while weaving y = 1.3 sin(1.7 t) and yawing psi = 0.4 sin(0.6 t), sampled
+    # at 0.1 s. Oracle, independent of the code: each corner path linearly interpolated at 400
+    # points per sample step; a hit is a point with x in the gate and y beyond a boundary; its
+    # span the min/max of those points' x. The code reads the span at the samples and at the
+    # gate edges' crossings, so its span lies inside the oracle's, by less than one sample's
+    # x step of a corner: 25 * 0.9 * 0.1 + 2.7 * 0.4 * 0.6 * 0.1 = 2.32 m (the dense step,
+    # 6 mm, is the oracle's own error).
+    t = grid(30.0, 0.1)
+    x = 10.0 + 25.0 * np.sin(0.9 * t)
+    y = 1.3 * np.sin(1.7 * t)
+    psi = 0.4 * np.sin(0.6 * t)
+    ts = frame(t, x=x, y=y, psi=psi)
+    along, across = (0.3 + 2.4, 0.3 - 2.4), (0.9, -0.9)
+    fine = np.linspace(0.0, t[-1], (t.size - 1) * 400 + 1)
+    expected = []
+    for gate in GATES:
+        xs, ys = [], []
+        for a in along:
+            for b in across:
+                cx = x + a * np.cos(psi) - b * np.sin(psi)
+                cy = y + a * np.sin(psi) + b * np.cos(psi)
+                fx, fy = np.interp(fine, t, cx), np.interp(fine, t, cy)
+                inside = (fx >= gate.x_start) & (fx <= gate.x_end)
+                xs.append(fx[inside])
+                ys.append(fy[inside])
+        xs, ys = np.concatenate(xs), np.concatenate(ys)
+        for side, beyond in (("left", ys > gate.y_max), ("right", ys < gate.y_min)):
+            if beyond.any():
+                expected.append((gate.section, side, xs[beyond].min(), xs[beyond].max()))
+    spans = m.cone_hit_spans(ts, GATES, **BODY)
+    assert [(g, side) for g, side, _, _ in spans] == [(g, side) for g, side, _, _ in expected]
+    assert len(spans) == 4  # both sides of both gates
+    for (_, _, lo, hi), (_, _, lo_ref, hi_ref) in zip(spans, expected, strict=True):
+        assert lo_ref - 6e-3 <= lo <= lo_ref + 2.32, (lo, lo_ref)
+        assert hi_ref - 2.32 <= hi <= hi_ref + 6e-3, (hi, hi_ref)
+
+
 def test_lane_change_deviation_exit_speed_and_status():
     # Decelerating at 0.1 m/s^2 from 20 m/s: x = -20 + 20 t - 0.05 t^2, v = 20 - 0.1 t.
     # The last gate's end x = 40 is 60 m on: v^2 = 20^2 - 2 · 0.1 · 60 = 388 -> v = 19.697716 m/s.
