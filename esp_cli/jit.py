@@ -235,7 +235,7 @@ def _dispatcher(func):
 
 
 @contextmanager
-def compiled_aside(caller, callee, args: tuple) -> Iterator[None]:
+def compiled_aside(caller, callee, args: tuple, early: bool = False) -> Iterator[None]:
     """Compile ``callee`` for ``args`` in a second process while ``caller`` compiles in this one.
 
     Written here because numba compiles a function's callees one after the other in the caller's
@@ -252,7 +252,17 @@ def compiled_aside(caller, callee, args: tuple) -> Iterator[None]:
     The second process is never killed while it may be writing numba's cache (an index written
     before its data file): at the context's end it is waited for, and killed only past
     ``ASIDE_WAIT_S``. Nothing starts with one core, or with the JIT off. The compiled code is
-    numba's either way."""
+    numba's either way.
+
+    ``early``: start the second process on entering the context when ``callee``'s on-disk cache
+    lacks those types (:func:`_cached`: its index is read, nothing is loaded), not when ``caller``
+    first misses: the work inside the context before ``caller``'s first call (the step loop's
+    warm-up builds the car there, compiling the tyre model: about 3 s) then overlaps the callee's
+    compilation too. ``args`` must then have the types ``caller`` will call ``callee`` with, known
+    before anything inside runs. When the cache cannot be read that way, the second process starts
+    at ``caller``'s first miss as without ``early``; when ``callee`` is cached, none starts. (A
+    ``caller`` found in its cache while ``callee`` is not, which a fresh install never has, lets the
+    second process compile for nothing: the context's end waits for it.)"""
     import os
 
     disabled = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
@@ -266,6 +276,12 @@ def compiled_aside(caller, callee, args: tuple) -> Iterator[None]:
         yield
         return
     child: dict[str, Any] = {}
+    if early:
+        cached = _cached(callee, args)
+        if cached is not None:  # known now: start it (a miss), or nothing later (a hit)
+            child["started"] = True
+            if not cached:
+                child.update(_start_aside(callee, args) or {})
 
     def load_overload(sig, target_context):
         found = type(cache).load_overload(cache, sig, target_context)
@@ -286,7 +302,7 @@ def compiled_aside(caller, callee, args: tuple) -> Iterator[None]:
                 pass
         return type(callee).compile(callee, sig)
 
-    with _ASIDE_LOCK:  # one context at a time: each installs and removes the same two attributes
+    with _ASIDE_LOCK, _cache_saves_locked():  # one context at a time: each installs and removes the same attributes
         try:
             cache.load_overload = load_overload  # instance attributes shadow the methods for this context
             callee.compile = compile_callee
@@ -295,6 +311,46 @@ def compiled_aside(caller, callee, args: tuple) -> Iterator[None]:
             vars(cache).pop("load_overload", None)
             vars(callee).pop("compile", None)
             _end_aside(child)
+
+
+@contextmanager
+def _cache_saves_locked() -> Iterator[None]:
+    """numba's on-disk cache saves, in this process, one at a time with the second process's of
+    :func:`compiled_aside` (an exclusive ``flock`` on ``.esp-save.lock`` in the cache's folder).
+
+    Written here because numba's save is a read-modify-write of a function's index: it reads the
+    index, names a data file after the entries it finds, writes the index, then the data. Two
+    processes saving *different* signatures of one function at once (a helper both the plant
+    and the controller call) could both take the same data file's name, and the index would then
+    point one signature at the other's machine code. Same-signature saves are harmless (the same
+    name, equivalent code); today every shared helper has one signature, the lock keeps it so.
+    Where ``fcntl`` or the lock file is not available the save runs as numba's own."""
+    try:
+        import fcntl
+
+        from numba.core import caching
+    except ImportError:
+        yield
+        return
+    original = caching.IndexDataCacheFile.save
+
+    def save(self, key, data):
+        try:
+            handle = open(Path(self._cache_path) / ".esp-save.lock", "a")  # noqa: SIM115 - held across the save
+        except OSError:
+            return original(self, key, data)
+        with handle:
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX)
+            except OSError:
+                pass
+            return original(self, key, data)  # the lock goes with the file's closing
+
+    caching.IndexDataCacheFile.save = save
+    try:
+        yield
+    finally:
+        caching.IndexDataCacheFile.save = original
 
 
 _ASIDE_LOCK = threading.RLock()
@@ -321,6 +377,24 @@ def _end_aside(child: dict[str, Any]) -> None:
         finally:
             with contextlib.suppress(OSError):
                 os.unlink(child["job"])
+
+
+def _cached(dispatcher, args: tuple) -> bool | None:
+    """Whether ``dispatcher`` has the numba types of ``args`` compiled in this process or in its
+    on-disk cache's index (valid for its source as it is now), without loading anything; None when
+    that cannot be told (no cache, untypable arguments, or numba's cache internals, read here
+    through their private names, are not what numba 0.61-0.68 has)."""
+    try:
+        from numba import typeof
+
+        types = tuple(typeof(a) for a in args)
+        if types in dispatcher.overloads:
+            return True
+        cache = dispatcher._cache
+        key = cache._index_key(types, dispatcher.targetctx.codegen())
+        return key in cache._cache_file._load_index()
+    except Exception:  # noqa: BLE001 - any failure only means: not known here
+        return None
 
 
 def _start_aside(callee, args: tuple) -> dict[str, Any] | None:
@@ -385,7 +459,8 @@ def _compile_aside_main(path: str, parent: int | None = None) -> int:
     types = tuple(typeof(a) for a in job["args"])
     if [str(t) for t in types] != job["types"]:  # e.g. an array's layout lost in pickling
         return 3
-    _dispatcher(_by_name(job["module"], job["qualname"])).compile(types)
+    with _cache_saves_locked():
+        _dispatcher(_by_name(job["module"], job["qualname"])).compile(types)
     return 0
 
 

@@ -51,11 +51,13 @@ if sys.argv[1] == "impatient":  # the second process too slow: this one compiles
     jit.ASIDE_WAIT_S = 0.01
 a = np.arange(10.0)[::2] if sys.argv[1] == "strided" else np.arange(5.0)
 g = Gain(2.0)
-with jit.compiled_aside(caller, callee, (a, g)):
+early = sys.argv[1] == "early"  # started on entering the context, before the caller is called
+with jit.compiled_aside(caller, callee, (a, g), early=early):
+    at_entry = len(started)
     result = caller(a, g)
 stats = jit._dispatcher(callee).stats
-print(json.dumps({"result": result, "started": len(started), "hits": sum(stats.cache_hits.values()),
-                  "misses": sum(stats.cache_misses.values())}))
+print(json.dumps({"result": result, "started": len(started), "at_entry": at_entry,
+                  "hits": sum(stats.cache_hits.values()), "misses": sum(stats.cache_misses.values())}))
 """
 
 
@@ -87,6 +89,46 @@ def test_callee_comes_from_the_second_process_then_nothing_starts(package: Path)
     warm = _run(package, "contiguous")  # the caller loads from the cache: no second process
     assert warm["result"] == cold["result"]
     assert warm["started"] == 0, warm
+
+
+@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"), reason="compiles")
+def test_early_starts_on_entry_when_the_callee_is_not_cached_then_nothing_starts(package: Path) -> None:
+    cold = _run(package, "early")
+    assert cold["result"] == 21.0
+    assert (cold["at_entry"], cold["started"]) == (1, 1), cold  # before the caller was called, and only then
+    assert (cold["hits"], cold["misses"]) == (1, 0), cold  # the callee from the second process
+    warm = _run(package, "early")  # the callee's cache has the types: nothing starts
+    assert (warm["at_entry"], warm["started"]) == (0, 0), warm
+    assert warm["result"] == 21.0
+
+
+def test_cache_saves_wait_for_the_other_process_lock(tmp_path: Path) -> None:
+    import threading
+
+    fcntl = pytest.importorskip("fcntl")
+
+    from numba.core import caching
+
+    from esp_cli import jit
+
+    cache = caching.IndexDataCacheFile(str(tmp_path), "f", ("stamp", 1))
+    with open(tmp_path / ".esp-save.lock", "a") as other:  # the second process, holding the lock
+        fcntl.flock(other, fcntl.LOCK_EX)
+        with jit._cache_saves_locked():
+            saver = threading.Thread(target=cache.save, args=(("sig", "magic", "hash"), b"code"))
+            saver.start()
+            saver.join(0.5)
+            blocked = saver.is_alive() and not (tmp_path / "f.nbi").exists()
+            fcntl.flock(other, fcntl.LOCK_UN)
+            saver.join(10)
+    assert blocked  # it waited for the lock
+    assert not saver.is_alive()
+    assert cache._load_index() == {("sig", "magic", "hash"): "f.1.nbc"}  # and then saved
+    unlocked = caching.IndexDataCacheFile(str(tmp_path), "g", ("stamp", 1))
+    with open(tmp_path / ".esp-save.lock", "a") as other:  # outside the context numba's save is its own
+        fcntl.flock(other, fcntl.LOCK_EX)
+        unlocked.save(("sig",), b"x")
+    assert unlocked._load_index() == {("sig",): "g.1.nbc"}
 
 
 @pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"), reason="compiles")

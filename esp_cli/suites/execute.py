@@ -278,15 +278,17 @@ def warm_up(spec: RunSpec) -> bool:
     nothing is stored. Every variant and maneuver runs the same compiled loop (one specialisation:
     the same argument types), so one warm-up serves a whole suite, and worker processes forked
     after it inherit the loop. Returns whether it compiled (False: loaded, or no JIT)."""
-    ctx = prepare(spec, None)
-    setup = base(ctx.plant, spec.maneuver, 0.01)
-    rows = setup.actuation.shape[0]
-    esp = no_esp(rows) if ctx.controller is None else fresh(ctx.controller, rows, rows)
     stats = getattr(run_loop, "stats", None)  # absent with NUMBA_DISABLE_JIT=1
     before = sum(stats.cache_misses.values()) if stats is not None else 0
-    # a cold compilation compiles the controller's step in a second process meanwhile (jit.compiled_aside;
-    # the loop without ESP calls it with the same types, so 'none' gets it too)
-    with compiled_aside(run_loop, controller_step, controller_call(esp)):
+    # A cold compilation compiles the controller's step in a second process meanwhile (jit.compiled_aside),
+    # started before the car is built (that compiles the tyre model here, ~3 s): the controller is
+    # called with the types of an ESP that does nothing (no_esp: every variant's, 'none' too), known
+    # before any car is.
+    with compiled_aside(run_loop, controller_step, controller_call(no_esp(1)), early=True):
+        ctx = prepare(spec, None)
+        setup = base(ctx.plant, spec.maneuver, 0.01)
+        rows = setup.actuation.shape[0]
+        esp = no_esp(rows) if ctx.controller is None else fresh(ctx.controller, rows, rows)
         simulate_setup(ctx.plant, setup, spec.maneuver.road.mu, driver_params(spec, ctx.vehicle, ctx.plant), 1, esp)
     return stats is not None and sum(stats.cache_misses.values()) > before
 
