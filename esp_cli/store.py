@@ -837,7 +837,9 @@ def _fsync_dir(folder: Path) -> None:
 
 # Dictionary pages and statistics for the columns readers filter on only: the float signals
 # neither repeat nor get filtered, and encoding them so cost 3x the write time.
-TIMESERIES_WRITE = {"use_dictionary": ["run_id"], "write_statistics": ["run_id", "t"]}
+TIMESERIES_WRITE = {"use_dictionary": ["run_id"], "write_statistics": ["run_id", "t"], "write_batch_size": 16384}
+# (write_batch_size: the column writers take the values 16384 at a time, not 1024: the same bytes
+# (pages still close at data_page_size), 0.26 ms less of a lane change's 2.9 ms encoding, measured)
 
 
 def _encode(table: pa.Table, **options: Any) -> pa.Buffer:
