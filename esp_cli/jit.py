@@ -249,10 +249,10 @@ def compiled_aside(caller, callee, args: tuple, early: bool = False) -> Iterator
     with those types, it waits for that process (at most ``ASIDE_WAIT_S``) and then finds it in the
     cache. Whatever goes wrong there (the process cannot start, fails, is slow, other types are
     asked for) ends the same way: this process compiles ``callee`` itself, as without the context.
-    The second process is never killed while it may be writing numba's cache (an index written
-    before its data file): at the context's end it is waited for, and killed only past
-    ``ASIDE_WAIT_S``. Nothing starts with one core, or with the JIT off. The compiled code is
-    numba's either way.
+    At the context's end the second process is waited for (it may be writing numba's cache), and
+    killed only past ``ASIDE_WAIT_S``, or at once when the work inside raised (Ctrl-C included:
+    :func:`_end_aside` says why a kill there is safe). Nothing starts with one core, or with the JIT
+    off. The compiled code is numba's either way.
 
     ``early``: start the second process on entering the context when ``callee``'s on-disk cache
     lacks those types (:func:`_cached`: its index is read, nothing is loaded), not when ``caller``
@@ -303,14 +303,18 @@ def compiled_aside(caller, callee, args: tuple, early: bool = False) -> Iterator
         return type(callee).compile(callee, sig)
 
     with _ASIDE_LOCK, _cache_saves_locked():  # one context at a time: each installs and removes the same attributes
+        failed = False
         try:
             cache.load_overload = load_overload  # instance attributes shadow the methods for this context
             callee.compile = compile_callee
             yield
+        except BaseException:
+            failed = True  # nothing inside needs the callee any more: the second process is ended at once
+            raise
         finally:
             vars(cache).pop("load_overload", None)
             vars(callee).pop("compile", None)
-            _end_aside(child)
+            _end_aside(child, at_once=failed)
 
 
 @contextmanager
@@ -356,9 +360,13 @@ def _cache_saves_locked() -> Iterator[None]:
 _ASIDE_LOCK = threading.RLock()
 
 
-def _end_aside(child: dict[str, Any]) -> None:
+def _end_aside(child: dict[str, Any], at_once: bool = False) -> None:
     """Let the second process finish (it may be writing numba's cache), kill it only past
-    ``ASIDE_WAIT_S``, and remove its job file if it did not."""
+    ``ASIDE_WAIT_S`` (``at_once``: now, when the context's work failed: with an early start a
+    car that cannot be built would otherwise keep its error waiting for a whole compilation), and
+    remove its job file if it did not. A kill during a save leaves at worst an index entry whose
+    data file is missing (the data is written after the index, each file through a temporary and
+    a rename): numba takes that as a miss and compiles again; the same holds for Ctrl-C."""
     import contextlib
     import os
     import subprocess
@@ -366,7 +374,7 @@ def _end_aside(child: dict[str, Any]) -> None:
     process = child.get("process")
     if process is not None:
         try:
-            process.wait(timeout=ASIDE_WAIT_S)
+            process.wait(timeout=0 if at_once else ASIDE_WAIT_S)
         except subprocess.TimeoutExpired:  # too slow: end it (the caller has what it needs)
             process.kill()
             process.wait()

@@ -51,7 +51,20 @@ if sys.argv[1] == "impatient":  # the second process too slow: this one compiles
     jit.ASIDE_WAIT_S = 0.01
 a = np.arange(10.0)[::2] if sys.argv[1] == "strided" else np.arange(5.0)
 g = Gain(2.0)
-early = sys.argv[1] == "early"  # started on entering the context, before the caller is called
+early = sys.argv[1] in ("early", "early-fails")  # started on entering the context, before the caller is called
+if sys.argv[1] == "early-fails":  # the work inside fails at once: the second process is ended, not waited for
+    import time
+    kept = []
+    jit._start_aside = lambda callee, args: started.append(1) or kept.append(original(callee, args)) or kept[-1]
+    t0 = time.perf_counter()
+    try:
+        with jit.compiled_aside(caller, callee, (a, g), early=True):
+            raise LookupError("no car")
+    except LookupError:
+        pass
+    print(json.dumps({"started": len(started), "seconds": time.perf_counter() - t0,
+                      "returncode": kept[0]["process"].returncode}))
+    sys.exit(0)
 with jit.compiled_aside(caller, callee, (a, g), early=early):
     at_entry = len(started)
     result = caller(a, g)
@@ -100,6 +113,14 @@ def test_early_starts_on_entry_when_the_callee_is_not_cached_then_nothing_starts
     warm = _run(package, "early")  # the callee's cache has the types: nothing starts
     assert (warm["at_entry"], warm["started"]) == (0, 0), warm
     assert warm["result"] == 21.0
+
+
+@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"), reason="compiles")
+def test_early_second_process_is_ended_at_once_when_the_work_inside_fails(package: Path) -> None:
+    out = _run(package, "early-fails")  # (and its job file removed: checked by _run)
+    assert out["started"] == 1
+    assert out["returncode"] == -9, out  # killed, not waited for
+    assert out["seconds"] < 1.0, out  # its own start and compilation take several seconds
 
 
 def test_cache_saves_wait_for_the_other_process_lock(tmp_path: Path) -> None:
