@@ -98,6 +98,30 @@ def test_a_rerun_of_stored_runs_reads_the_index_only(tmp_path):
     assert output.splitlines() == again == [first[0].replace("(0 already", "(2 already"), *first[1:]]
 
 
+def test_a_tyre_file_changed_between_two_suites_is_seen_though_a_suite_looks_at_it_once(tmp_path):
+    # A suite looks at each car's files once for its specifications' keys (stored.spec_key's shared
+    # fingerprints); the next suite must look again: a changed tyre file is a new car, run again.
+    import shutil
+
+    from esp_cli.suites.stored import spec_key
+
+    car = tmp_path / "car"
+    shutil.copytree(VEHICLE.parent / "tyres", car / "tyres")
+    shutil.copy(VEHICLE, car / "bmw.yaml")
+    folder, target = tmp_path / "store", suites.resolve_maneuver("step_steer_iso7401")
+    first = suites.run_target(target, str(car / "bmw.yaml"), "none", folder, False, jobs=1)
+    assert first[0].startswith("1 runs (0 already in the store"), first[0]
+    again = suites.run_target(target, str(car / "bmw.yaml"), "none", folder, False, jobs=1)
+    assert again[0].startswith("1 runs (1 already in the store"), again[0]
+    specs = suites.plan(target, str(car / "bmw.yaml"), "none,direct")
+    shared: dict = {}
+    assert [spec_key(s, shared) for s in specs] == [spec_key(s) for s in specs] and len(shared) == 1
+    tyre = next((car / "tyres").glob("*.tir"))
+    tyre.write_text(tyre.read_text() + "! a comment: another file, the same tyre\n")
+    changed = suites.run_target(target, str(car / "bmw.yaml"), "none", folder, False, jobs=1)
+    assert changed[0].startswith("1 runs (0 already in the store"), changed[0]
+
+
 def test_the_index_never_hides_a_damaged_run(tmp_path):
     folder = tmp_path / "store"
     target = suites.resolve_maneuver("step_steer_iso7401")

@@ -150,10 +150,19 @@ def execute_rows(args: tuple) -> list[tuple[dict, bool]]:
     return rows
 
 
-def _absolute(spec: RunSpec) -> RunSpec:
-    """Paths a worker on another machine (or in another folder) can open."""
-    maneuver_file = Path(spec.maneuver_file).resolve() if spec.maneuver_file is not None else None
-    return replace(spec, vehicle_file=Path(spec.vehicle_file).resolve(), maneuver_file=maneuver_file)
+def _absolute(spec: RunSpec, resolved: dict | None = None) -> RunSpec:
+    """Paths a worker on another machine (or in another folder) can open (``resolved``: the paths
+    already resolved, by name)."""
+    resolved = {} if resolved is None else resolved
+
+    def absolute(path) -> Path:
+        key = str(path)
+        if key not in resolved:
+            resolved[key] = Path(path).resolve()
+        return resolved[key]
+
+    maneuver_file = absolute(spec.maneuver_file) if spec.maneuver_file is not None else None
+    return replace(spec, vehicle_file=absolute(spec.vehicle_file), maneuver_file=maneuver_file)
 
 
 def prepare_step_loop(specs: list[RunSpec], stream=None) -> float:
@@ -225,7 +234,8 @@ def run_suite(
     store waits for it up to ``ESP_STORE_LOCK_WAIT`` seconds (10 by default, saying so on
     ``progress``), then fails with an InputError naming the holder.
     """
-    specs = [_absolute(spec) for spec in plan(target, vehicle, variant)]
+    resolved: dict = {}
+    specs = [_absolute(spec, resolved) for spec in plan(target, vehicle, variant)]
     if esp_overrides:
         specs = [with_esp_overrides(spec, esp_overrides, overrides_file or target) for spec in specs]
     blocks = run_specs(specs, store_dir, force, jobs, progress, scheduler)
@@ -270,7 +280,8 @@ def run_specs(
     if store_dir.exists() and not store_dir.is_dir():
         raise InputError(store_dir, "--store", "exists and is not a folder")
     store_dir = store_dir.resolve()
-    specs = [_absolute(spec) for spec in specs]
+    resolved: dict = {}  # each file resolved once, not once per specification
+    specs = [_absolute(spec, resolved) for spec in specs]
 
     def waiting(message: str) -> None:
         if progress is not None:
@@ -282,7 +293,8 @@ def run_specs(
         # Specifications whose runs the store's index knows, all stored whole: their rows, read
         # from the index alone (esp_cli.suites.stored); the others run (or skip run by run) as ever.
         index = Index(store_dir)
-        keys = [None if force else spec_key(spec) for spec in specs]
+        fingerprints: dict = {}  # each car's files looked at once (spec_key)
+        keys = [None if force else spec_key(spec, fingerprints) for spec in specs]
         found = {} if force else index.rows(specs, keys)
         todo = [k for k in range(len(specs)) if k not in found]
         outcomes: dict[int, list[tuple[dict, bool]]] = {}
@@ -292,7 +304,7 @@ def run_specs(
             for k in todo:  # read-only table files are made before the workers start
                 table_digest(specs[k])
             for k in todo:  # known now that its table exists (and after --force, for the next run)
-                keys[k] = keys[k] or spec_key(specs[k])
+                keys[k] = keys[k] or spec_key(specs[k], fingerprints)
             with shared_preparation():  # each car and controller built once (per worker), not per spec
                 if scheduler is None:
                     prepare_step_loop([specs[k] for k in todo], progress)  # before the workers fork: they inherit it

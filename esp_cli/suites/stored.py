@@ -74,7 +74,7 @@ def _fingerprint(vehicle_file: Path, overrides: tuple) -> dict:
 
     vehicle = vehicles.vehicle_data_for(vehicle_file, overrides)
     files = [Path(vehicle_file), *(tyre_path(vehicle_file, getattr(vehicle.tyres, a)) for a in ("front", "rear"))]
-    stamps = tuple((str(p), p.stat().st_mtime_ns, p.stat().st_size) for p in files)
+    stamps = tuple((str(p), (st := p.stat()).st_mtime_ns, st.st_size) for p in files)
     return _fingerprint_of(stamps, overrides)
 
 
@@ -94,12 +94,27 @@ def _table_digest(spec: RunSpec) -> str | None:
     return vehicles.file_digest(path) if path.is_file() else ""
 
 
-def spec_key(spec: RunSpec) -> str | None:
+def spec_key(spec: RunSpec, fingerprints: dict | None = None) -> str | None:
     """sha256 of everything the runs of ``spec`` (their ids and rows) depend on (module docstring);
-    None when that is not known before it runs (its table is not calibrated yet)."""
+    None when that is not known before it runs (its table is not calibrated yet).
+
+    ``fingerprints``: a dict one suite's keys share, so that its vehicle files and their tyre files
+    are looked at once per car, not once per specification (the resolves and stats of a tyre path
+    were 1 ms a specification: a tenth of a 2-process suite's start); a suite reads its files at its
+    start, as :func:`esp_cli.suites.execute.shared_preparation` does."""
     table = _table_digest(spec)
     if table == "":
         return None
+    try:
+        car = (str(spec.vehicle_file), spec.vehicle_overrides)
+        hash(car)
+    except TypeError:  # an unhashable override value: looked at for this specification alone
+        car, fingerprints = None, None
+    vehicle = None if fingerprints is None else fingerprints.get(car)
+    if vehicle is None:
+        vehicle = _fingerprint(spec.vehicle_file, spec.vehicle_overrides)
+        if fingerprints is not None:
+            fingerprints[car] = vehicle
     described = {}
     for f in fields(spec):
         value = getattr(spec, f.name)
@@ -111,7 +126,7 @@ def spec_key(spec: RunSpec) -> str | None:
     payload = {
         "format": KEY_FORMAT,
         "spec": described,
-        "vehicle": _fingerprint(spec.vehicle_file, spec.vehicle_overrides),
+        "vehicle": vehicle,
         "table": table,
         "version": __version__,
         "plant_step": PLANT_STEP_S,
