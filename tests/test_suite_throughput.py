@@ -251,3 +251,26 @@ def test_a_row_read_back_and_rewritten_keeps_its_nulls(tmp_path):
     assert stored.column("max_abs_beta_deg").null_count == 0  # still a NaN value
     assert np.isnan(stored.column("max_abs_beta_deg")[0].as_py())
     assert stored.column("series_verdict")[0].as_py() == "pass"
+
+
+def test_the_built_in_types_build_no_frame_and_a_result_still_has_its_frame(tmp_path, monkeypatch):
+    # A suite of built-in types never builds a timeseries frame (its compute reads the columns);
+    # a result's frame is built when read, and it is the run's stored timeseries.
+    original, built = execute.frame_of, []
+
+    def counting(columns, run):
+        built.append(run)
+        return original(columns, run)
+
+    monkeypatch.setattr(execute, "frame_of", counting)
+    names = ("iso3888_1_100kmh", "step_steer_iso7401", "split_mu_braking")
+    for name in names:
+        spec = suites.plan(MANEUVERS / f"{name}.yaml", None, "direct")[0]
+        (result,) = suites.execute(spec, tmp_path / "store")
+        assert built == [], (name, built)  # none while it ran and stored
+        frame = result.timeseries  # now
+        assert built == [result.row["run_id"]]
+        stored = pq.read_table(store._timeseries_file(tmp_path / "store", result.row["run_id"])).to_pandas()
+        assert set(frame.columns) == set(stored.columns)  # (the file puts the required signals first)
+        pd.testing.assert_frame_equal(frame, stored[list(frame.columns)], check_dtype=False)
+        built.clear()

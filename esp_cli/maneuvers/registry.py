@@ -16,7 +16,10 @@ member               what it is
                      the course, cone lines), ``sine_with_dwell`` (per series, FMVSS 126
                      margins) or ``other`` (not spun, |β|, pressure)
 ``execute(ctx)``     all runs of one specification, through ``ctx.single(setup, details,
-                     compute)`` (:class:`esp_cli.suites.execute.Context`), in order
+                     compute)`` (:class:`esp_cli.suites.execute.Context`), in order;
+                     ``compute(ts, status)`` gets the timeseries frame (or, with
+                     ``frame=False``, its read-only columns, which ``esp_cli.metrics`` reads
+                     alike: no frame is built)
 ``extent(spec, v)``  optional: (x range, y range) in m the road's patches must touch, for the
                      specification and its vehicle (and the type's own checks of them)
 ``metric_columns``   the type's own runs-row metrics beyond the store's: name -> ``float64``,

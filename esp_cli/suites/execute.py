@@ -12,11 +12,12 @@ from __future__ import annotations
 import json
 import math
 from collections import OrderedDict
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 import pandas as pd
@@ -62,11 +63,31 @@ def set_progress_hooks(run: Callable[[dict, bool], None] | None, expect: Callabl
     on_run, on_expect = run, expect
 
 
-@dataclass
 class RunResult:
-    row: dict
-    timeseries: pd.DataFrame
-    skipped: bool = False
+    """One run: its runs row, its timeseries frame and whether it was in the store already.
+
+    The frame is built when first read (:func:`frame_of` of the run's columns): a suite never
+    reads it (the store writes the columns), and building it was 1.8 ms of a run's 40."""
+
+    def __init__(
+        self,
+        row: dict,
+        timeseries: pd.DataFrame | None = None,
+        skipped: bool = False,
+        columns: Mapping[str, np.ndarray] | None = None,
+    ) -> None:
+        self.row, self.skipped = row, skipped
+        self._frame, self._columns = timeseries, columns
+
+    @property
+    def timeseries(self) -> pd.DataFrame:
+        if self._frame is None:
+            self._frame = frame_of(self._columns, self.row["run_id"]) if self._columns is not None else pd.DataFrame()
+        return self._frame
+
+    def __repr__(self) -> str:
+        row = self.row
+        return f"RunResult(run_id={row.get('run_id')!r}, status={row.get('status')!r}, skipped={self.skipped})"
 
 
 @dataclass
@@ -112,12 +133,16 @@ class Context:
         records, _, _ = simulate_setup(self.plant, setup, m.road.mu, driver, out_every)
         return records
 
-    def single(self, setup: Setup, details: dict, compute) -> RunResult:
+    def single(self, setup: Setup, details: dict, compute, frame: bool = True) -> RunResult:
         """Simulate one run (unless stored), compute metrics with ``compute(ts, status)``, store it.
 
         ``details`` are the run's own figures (amplitude, direction, series name ...): all but
         ``series`` enter its id. ``compute`` returns metrics (runs-row columns) and optionally
-        ``annotations`` for the report (stored in ``config_json``, not as metrics)."""
+        ``annotations`` for the report (stored in ``config_json``, not as metrics). ``ts`` is the
+        run's timeseries frame, a copy ``compute`` may edit; with ``frame=False`` its columns
+        instead, a read-only mapping of name to read-only 1-D array that :mod:`esp_cli.metrics`
+        reads as it reads a frame (``metrics.column``), and no frame is built (the built-in types:
+        1.8 ms a run)."""
         spec = self.spec
         run = run_id(spec, {k: v for k, v in details.items() if k != "series"}, self.vehicle_print, self.table_digest)
         # A run is skipped only when stored whole: a row that does not read (a power cut without
@@ -128,7 +153,7 @@ class Context:
                 refresh_plan_keys(self.store_dir, stored, spec)
                 if on_run is not None:
                     on_run(stored, True)
-                return RunResult(stored, pd.DataFrame(), skipped=True)
+                return RunResult(stored, skipped=True)
         check_fault_times(spec, setup.actuation.shape[0] * PLANT_STEP_S)
         driver = driver_params(spec, self.vehicle, self.plant)
         out_every = max(1, int(round(1.0 / (spec.maneuver.metrics.output_rate * PLANT_STEP_S))))
@@ -161,7 +186,7 @@ class Context:
                 self.plant, setup, spec.maneuver.road.mu, driver, out_every, esp
             )
             columns = timeseries_columns(records, esp_records)
-            ts = frame_of(columns, run)
+            ts = frame_of(columns, run) if frame else MappingProxyType(columns)
             # the figures every run has, read from the columns (the frame's own, unedited yet): no
             # pandas lookup per column; the maneuver type's compute gets the frame
             status = run_status(code, columns, setup)
@@ -180,7 +205,7 @@ class Context:
             row.update(computed)
         except (ArithmeticError, ValueError, IndexError) as exc:  # a run that cannot be evaluated
             columns = timeseries_columns(np.zeros((0, s.N_SENSOR)))
-            ts = frame_of(columns, run)
+            ts = None
             row = _row(spec, self.vehicle, run, "failed", details, config | {"error": str(exc)})
         if self.store_dir is not None:
             # the frame's columns, without pandas' lookups; the row keeps the file's size and sha256, so
@@ -188,7 +213,7 @@ class Context:
             row.update(store.write_run(self.store_dir, row, columns))
         if on_run is not None:
             on_run(row, False)
-        return RunResult(row, ts)
+        return RunResult(row, ts if frame else None, columns=columns)
 
 
 # --------------------------------------------------------------------------- preparing a spec

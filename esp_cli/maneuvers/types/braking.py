@@ -47,7 +47,8 @@ def execute(ctx):
     from ... import metrics
 
     m = ctx.maneuver
-    return [ctx.single(setup(m, ctx.plant), {}, lambda ts, status: metrics.braking_metrics(ts, m.brake_at))]
+    compute = lambda ts, status: metrics.braking_metrics(ts, m.brake_at)  # noqa: E731
+    return [ctx.single(setup(m, ctx.plant), {}, compute, frame=False)]
 
 
 register(ManeuverType(NAMES, execute, KPI_COLUMNS))

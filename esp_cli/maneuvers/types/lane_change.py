@@ -130,15 +130,15 @@ def _one(ctx, side: float, details: dict):
             ts, layout.gates, layout.centre_line, body.length, body.width, ahead, hit_spans=spans
         )
         out["course_passed"] = bool(out["cone_hits"] == 0 and status == "ok")
-        x = ts["x"].to_numpy()
-        inside = (x >= 0.0) & (x <= layout.length) & (ts["v"].to_numpy() > 2.0)
-        beta = np.abs(ts["beta"].to_numpy()[inside])
+        x = metrics.column(ts, "x")
+        inside = (x >= 0.0) & (x <= layout.length) & (metrics.column(ts, "v") > 2.0)
+        beta = np.abs(metrics.column(ts, "beta")[inside])
         out["max_abs_beta_course_deg"] = math.degrees(float(beta.max())) if beta.size else None
         out["annotations"] = {"cone_hits": [[section, side, x0, x1] for section, side, x0, x1 in spans]}
         return out
 
     gates = [[g.x_start, g.x_end, g.y_min, g.y_max] for g in layout.gates]
-    return ctx.single(run, {"course": layout.name, "gates": gates, **details}, compute)
+    return ctx.single(run, {"course": layout.name, "gates": gates, **details}, compute, frame=False)
 
 
 def extent(spec, vehicle):

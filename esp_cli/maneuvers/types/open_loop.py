@@ -152,7 +152,7 @@ def execute(ctx):
         details = {"amplitude": amplitude, "direction": extra["direction"]}
         if m.type == "steady_circle":
             details.pop("amplitude")
-        results.append(ctx.single(run, details, compute))
+        results.append(ctx.single(run, details, compute, frame=False))
     return results
 
 
@@ -162,15 +162,15 @@ def circle_gradient(ts: pd.DataFrame, extra: dict, m, vehicle) -> float:
 
     from ... import metrics
 
-    t = ts["t"].to_numpy()
+    t = metrics.column(ts, "t")
     ay, swa, v = [], [], []
     for k in range(len(extra["levels"])):
         end = extra["start"] + (k + 1) * m.hold
         window = (t > end - 1.0) & (t <= end)
         if window.any():
-            ay.append(abs(ts["ay"].to_numpy()[window].mean()))
-            swa.append(abs(ts["delta_sw"].to_numpy()[window].mean()))
-            v.append(ts["v"].to_numpy()[window].mean())
+            ay.append(abs(metrics.column(ts, "ay")[window].mean()))
+            swa.append(abs(metrics.column(ts, "delta_sw")[window].mean()))
+            v.append(metrics.column(ts, "v")[window].mean())
     return metrics.understeer_gradient(
         np.array(ay), np.array(swa), float(np.mean(v)), vehicle.steering.ratio, vehicle.geometry.wheelbase
     )

@@ -122,6 +122,7 @@ def target_amplitude(ctx, direction: float) -> float:
 def execute(ctx):
     import numpy as np
 
+    from ... import metrics
     from ..setup import directions
 
     m = ctx.maneuver
@@ -139,13 +140,14 @@ def execute(ctx):
         run = setup(m, ctx.plant, amplitude, direction)
 
         def compute(ts, status):
-            peak = float(np.nanmax(np.abs(ts["ay"].to_numpy()))) if len(ts) else math.nan
+            ay = metrics.column(ts, "ay")
+            peak = float(np.nanmax(np.abs(ay))) if ay.size else math.nan
             return {"target_ay_ratio": peak / m.target_ay if m.amplitude is None else None}
 
         details = {"amplitude": amplitude, "direction": run.extra["direction"]}
         if a_sis is not None:
             details["a_sis"] = a_sis
-        results.append(ctx.single(run, details, compute))
+        results.append(ctx.single(run, details, compute, frame=False))
     return results
 
 

@@ -57,7 +57,7 @@ def execute(ctx):
                 )
 
             details = {"series": name, "amplitude": amplitude, "direction": extra["direction"], "a_sis": a_sis}
-            series_runs.append((name, ctx.single(run, details, compute)))
+            series_runs.append((name, ctx.single(run, details, compute, frame=False)))
     # The series verdict on every row of it; a series whose runs all failed is stored with a verdict
     # saying so (metrics.SWD_NOT_JUDGED) and the suite goes on.
     for name in dict.fromkeys(n for n, _ in series_runs):

@@ -66,7 +66,7 @@ def sis_runs(ctx, keys):
             "direction": "left" if direction > 0 else "right",
             "sis": keys.model_dump(mode="json"),
         }
-        result = sis_ctx.single(run, details, compute)
+        result = sis_ctx.single(run, details, compute, frame=False)
         a = found[0] if found else math.radians(result.row.get("sis_a_deg") or float("nan"))
         out.append((result, a))
     return out
