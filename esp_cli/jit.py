@@ -250,8 +250,8 @@ def compiled_aside(caller, callee, args: tuple, early: bool = False) -> Iterator
     cache. Whatever goes wrong there (the process cannot start, fails, is slow, other types are
     asked for) ends the same way: this process compiles ``callee`` itself, as without the context.
     At the context's end the second process is waited for (it may be writing numba's cache), and
-    killed only past ``ASIDE_WAIT_S``, or at once when the work inside raised (Ctrl-C included:
-    :func:`_end_aside` says why a kill there is safe). Nothing starts with one core, or with the JIT
+    killed only past ``ASIDE_WAIT_S``, or at once when the work inside raised: never inside a
+    save of numba's cache (:func:`_saves_locked`). Nothing starts with one core, or with the JIT
     off. The compiled code is numba's either way.
 
     ``early``: start the second process on entering the context when ``callee``'s on-disk cache
@@ -262,7 +262,9 @@ def compiled_aside(caller, callee, args: tuple, early: bool = False) -> Iterator
     before anything inside runs. When the cache cannot be read that way, the second process starts
     at ``caller``'s first miss as without ``early``; when ``callee`` is cached, none starts. (A
     ``caller`` found in its cache while ``callee`` is not, which a fresh install never has, lets the
-    second process compile for nothing: the context's end waits for it.)"""
+    second process compile for nothing and the context's end waits for it: after an edit of the
+    callee's file without ``python -m esp_cli.jit --clear``, which leaves the caller's cached copy
+    stale anyway.)"""
     import os
 
     disabled = os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")
@@ -276,12 +278,6 @@ def compiled_aside(caller, callee, args: tuple, early: bool = False) -> Iterator
         yield
         return
     child: dict[str, Any] = {}
-    if early:
-        cached = _cached(callee, args)
-        if cached is not None:  # known now: start it (a miss), or nothing later (a hit)
-            child["started"] = True
-            if not cached:
-                child.update(_start_aside(callee, args) or {})
 
     def load_overload(sig, target_context):
         found = type(cache).load_overload(cache, sig, target_context)
@@ -302,9 +298,15 @@ def compiled_aside(caller, callee, args: tuple, early: bool = False) -> Iterator
                 pass
         return type(callee).compile(callee, sig)
 
-    with _ASIDE_LOCK, _cache_saves_locked():  # one context at a time: each installs and removes the same attributes
+    with _ASIDE_LOCK, _saves_locked(lambda: child.get("lock")):  # one context at a time: the same attributes
         failed = False
         try:
+            if early:
+                cached = _cached(callee, args)
+                if cached is not None:  # known now: start it (a miss), or nothing later (a hit)
+                    child["started"] = True
+                    if not cached:
+                        child.update(_start_aside(callee, args) or {})
             cache.load_overload = load_overload  # instance attributes shadow the methods for this context
             callee.compile = compile_callee
             yield
@@ -318,17 +320,20 @@ def compiled_aside(caller, callee, args: tuple, early: bool = False) -> Iterator
 
 
 @contextmanager
-def _cache_saves_locked() -> Iterator[None]:
-    """numba's on-disk cache saves, in this process, one at a time with the second process's of
-    :func:`compiled_aside` (an exclusive ``flock`` on ``.esp-save.lock`` in the cache's folder).
+def _saves_locked(lock_file: Callable[[], str | None]) -> Iterator[None]:
+    """numba's on-disk cache saves in this process under an exclusive ``flock`` on the file
+    ``lock_file()`` names (None: as numba's own): the file of a second process of
+    :func:`compiled_aside`, whose saves take it too.
 
     Written here because numba's save is a read-modify-write of a function's index: it reads the
-    index, names a data file after the entries it finds, writes the index, then the data. Two
-    processes saving *different* signatures of one function at once (a helper both the plant
-    and the controller call) could both take the same data file's name, and the index would then
-    point one signature at the other's machine code. Same-signature saves are harmless (the same
-    name, equivalent code); today every shared helper has one signature, the lock keeps it so.
-    Where ``fcntl`` or the lock file is not available the save runs as numba's own."""
+    index, names a data file after the entries it finds, writes the index, pickles the code and
+    writes the data. Two processes saving *different* signatures of one function at once (a helper
+    both the plant and the controller call) could take the same data file's name, and the index
+    would then point one signature at the other's machine code; a process killed between its index
+    and its data could leave a new entry pointing at an older data file of that name. Under the
+    lock neither happens: saves take turns, and this process takes the lock before it ever kills
+    the second one (:func:`_end_aside`). Today every shared helper has one signature. Where
+    ``fcntl`` is missing or the file cannot be opened the save runs as numba's own."""
     try:
         import fcntl
 
@@ -339,16 +344,15 @@ def _cache_saves_locked() -> Iterator[None]:
     original = caching.IndexDataCacheFile.save
 
     def save(self, key, data):
-        try:
-            handle = open(Path(self._cache_path) / ".esp-save.lock", "a")  # noqa: SIM115 - held across the save
-        except OSError:
+        path = lock_file()
+        if path is None:
             return original(self, key, data)
-        with handle:
-            try:
+        try:
+            with open(path, "a") as handle:  # the lock goes with the file's closing
                 fcntl.flock(handle, fcntl.LOCK_EX)
-            except OSError:
-                pass
-            return original(self, key, data)  # the lock goes with the file's closing
+                return original(self, key, data)
+        except OSError:  # the lock file gone or refused: numba's own save
+            return original(self, key, data)
 
     caching.IndexDataCacheFile.save = save
     try:
@@ -361,12 +365,11 @@ _ASIDE_LOCK = threading.RLock()
 
 
 def _end_aside(child: dict[str, Any], at_once: bool = False) -> None:
-    """Let the second process finish (it may be writing numba's cache), kill it only past
+    """Let the second process finish (it may be writing numba's cache), end it only past
     ``ASIDE_WAIT_S`` (``at_once``: now, when the context's work failed: with an early start a
     car that cannot be built would otherwise keep its error waiting for a whole compilation), and
-    remove its job file if it did not. A kill during a save leaves at worst an index entry whose
-    data file is missing (the data is written after the index, each file through a temporary and
-    a rename): numba takes that as a miss and compiles again; the same holds for Ctrl-C."""
+    remove its job and lock files. It is killed holding its lock file: never inside a save
+    (:func:`_saves_locked`)."""
     import contextlib
     import os
     import subprocess
@@ -376,15 +379,38 @@ def _end_aside(child: dict[str, Any], at_once: bool = False) -> None:
         try:
             process.wait(timeout=0 if at_once else ASIDE_WAIT_S)
         except subprocess.TimeoutExpired:  # too slow: end it (the caller has what it needs)
-            process.kill()
-            process.wait()
+            _kill_outside_saves(process, child.get("lock"))
         except BaseException:  # interrupted while waiting: end it, and let the interruption go on
-            process.kill()
-            process.wait()
+            _kill_outside_saves(process, child.get("lock"))
             raise
         finally:
+            for name in (child.get("job"), child.get("lock")):
+                if name is not None:
+                    with contextlib.suppress(OSError):
+                        os.unlink(name)
+
+
+def _kill_outside_saves(process, lock: str | None) -> None:
+    """Kill ``process`` while holding ``lock`` (the file its cache saves take), so that it dies
+    between saves, never inside one (a save takes milliseconds)."""
+    import contextlib
+
+    handle = None
+    try:
+        import fcntl
+
+        handle = open(lock, "a") if lock is not None else None  # noqa: SIM115 - held across the kill
+        if handle is not None:
+            fcntl.flock(handle, fcntl.LOCK_EX)
+    except (ImportError, OSError):
+        pass
+    try:
+        process.kill()
+        process.wait()
+    finally:
+        if handle is not None:
             with contextlib.suppress(OSError):
-                os.unlink(child["job"])
+                handle.close()
 
 
 def _cached(dispatcher, args: tuple) -> bool | None:
@@ -407,7 +433,8 @@ def _cached(dispatcher, args: tuple) -> bool | None:
 
 def _start_aside(callee, args: tuple) -> dict[str, Any] | None:
     """Start the process that compiles ``callee`` for the types of ``args`` (:func:`compiled_aside`):
-    its ``process``, ``job`` file and the ``types`` it compiles; None if it cannot be started."""
+    its ``process``, ``job`` file, ``lock`` file (:func:`_saves_locked`) and the ``types`` it compiles;
+    None if it cannot be started."""
     import contextlib
     import os
     import pickle
@@ -416,14 +443,17 @@ def _start_aside(callee, args: tuple) -> dict[str, Any] | None:
 
     from numba import typeof
 
-    name = None
+    name = lock = None
     try:
         types = tuple(typeof(a) for a in args)
+        handle, lock = tempfile.mkstemp(prefix="esp-compile-aside-", suffix=".lock")
+        os.close(handle)
         job = {
             "module": callee.py_func.__module__,
             "qualname": callee.py_func.__qualname__,
             "args": args,
             "types": [str(t) for t in types],
+            "lock": lock,
         }
         handle, name = tempfile.mkstemp(prefix="esp-compile-aside-", suffix=".pickle")
         with os.fdopen(handle, "wb") as file:
@@ -438,11 +468,12 @@ def _start_aside(callee, args: tuple) -> dict[str, Any] | None:
             command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env
         )
     except Exception:  # noqa: BLE001 - untypable or unpicklable arguments, no interpreter, no temp space
-        if name is not None:
-            with contextlib.suppress(OSError):
-                os.unlink(name)
+        for path in (name, lock):
+            if path is not None:
+                with contextlib.suppress(OSError):
+                    os.unlink(path)
         return None
-    return {"process": process, "job": name, "types": types}
+    return {"process": process, "job": name, "lock": lock, "types": types}
 
 
 def _compile_aside_main(path: str, parent: int | None = None) -> int:
@@ -467,7 +498,7 @@ def _compile_aside_main(path: str, parent: int | None = None) -> int:
     types = tuple(typeof(a) for a in job["args"])
     if [str(t) for t in types] != job["types"]:  # e.g. an array's layout lost in pickling
         return 3
-    with _cache_saves_locked():
+    with _saves_locked(lambda: job.get("lock")):
         _dispatcher(_by_name(job["module"], job["qualname"])).compile(types)
     return 0
 

@@ -348,7 +348,8 @@ def cone_hit_spans(
     # each segment's x range, so that each gate looks only at the samples from the first to the last
     # segment reaching into it: every sample inside and every crossing lies there (about 40 of a lane
     # change's 2000 samples a gate; a segment between that never reaches in adds no point)
-    lo, hi = np.minimum(cx[:, :-1], cx[:, 1:]), np.maximum(cx[:, :-1], cx[:, 1:])
+    # (fmin/fmax: a segment with one NaN end still reaches in with its finite end, as that sample does)
+    lo, hi = np.fmin(cx[:, :-1], cx[:, 1:]), np.fmax(cx[:, :-1], cx[:, 1:])
     hits: list[tuple[Any, str, float, float]] = []
     for gate in gates:
         if cx.shape[1] >= 2:

@@ -9,6 +9,7 @@ compile the callee itself, with the same result."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import subprocess
@@ -127,15 +128,15 @@ def test_cache_saves_wait_for_the_other_process_lock(tmp_path: Path) -> None:
     import threading
 
     fcntl = pytest.importorskip("fcntl")
-
     from numba.core import caching
 
     from esp_cli import jit
 
+    lock = tmp_path / "aside.lock"
     cache = caching.IndexDataCacheFile(str(tmp_path), "f", ("stamp", 1))
-    with open(tmp_path / ".esp-save.lock", "a") as other:  # the second process, holding the lock
+    with open(lock, "a") as other:  # the second process, holding the lock
         fcntl.flock(other, fcntl.LOCK_EX)
-        with jit._cache_saves_locked():
+        with jit._saves_locked(lambda: str(lock)):
             saver = threading.Thread(target=cache.save, args=(("sig", "magic", "hash"), b"code"))
             saver.start()
             saver.join(0.5)
@@ -145,11 +146,33 @@ def test_cache_saves_wait_for_the_other_process_lock(tmp_path: Path) -> None:
     assert blocked  # it waited for the lock
     assert not saver.is_alive()
     assert cache._load_index() == {("sig", "magic", "hash"): "f.1.nbc"}  # and then saved
-    unlocked = caching.IndexDataCacheFile(str(tmp_path), "g", ("stamp", 1))
-    with open(tmp_path / ".esp-save.lock", "a") as other:  # outside the context numba's save is its own
-        fcntl.flock(other, fcntl.LOCK_EX)
-        unlocked.save(("sig",), b"x")
-    assert unlocked._load_index() == {("sig",): "g.1.nbc"}
+    for context in (jit._saves_locked(lambda: None), contextlib.nullcontext()):  # no lock file; outside
+        unlocked = caching.IndexDataCacheFile(str(tmp_path), f"g{id(context)}", ("stamp", 1))
+        with open(lock, "a") as other, context:
+            fcntl.flock(other, fcntl.LOCK_EX)
+            unlocked.save(("sig",), b"x")  # numba's own: does not wait
+        assert list(unlocked._load_index().values()) == [f"g{id(context)}.1.nbc"]
+
+
+def test_the_second_process_is_killed_only_outside_its_saves(tmp_path: Path) -> None:
+    import threading
+    import time
+
+    fcntl = pytest.importorskip("fcntl")
+    from esp_cli import jit
+
+    lock = tmp_path / "aside.lock"
+    process = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    with open(lock, "a") as saving:  # the second process inside a save
+        fcntl.flock(saving, fcntl.LOCK_EX)
+        killer = threading.Thread(target=jit._kill_outside_saves, args=(process, str(lock)))
+        killer.start()
+        time.sleep(0.5)
+        alive_during_save = process.poll() is None
+        fcntl.flock(saving, fcntl.LOCK_UN)  # the save ends
+        killer.join(10)
+    assert alive_during_save
+    assert process.returncode == -9
 
 
 @pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"), reason="compiles")

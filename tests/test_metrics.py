@@ -228,7 +228,7 @@ def test_cone_hit_spans_of_a_car_that_backs_out_and_re_enters_match_a_dense_resa
     # points per sample step; a hit is a point with x in the gate and y beyond a boundary; its
     # span the min/max of those points' x. The code reads the span at the samples and at the
     # gate edges' crossings, so its span lies inside the oracle's, by less than one sample's
-    # x step of a corner: 25 * 0.9 * 0.1 + 2.7 * 0.4 * 0.6 * 0.1 = 2.32 m (the dense step,
+    # x step of a corner: 25 * 0.9 * 0.1 + |(2.7, 0.9)| * 0.4 * 0.6 * 0.1 = 2.318 m (the dense step,
     # 6 mm, is the oracle's own error).
     t = grid(30.0, 0.1)
     x = 10.0 + 25.0 * np.sin(0.9 * t)
@@ -258,6 +258,53 @@ def test_cone_hit_spans_of_a_car_that_backs_out_and_re_enters_match_a_dense_resa
     for (_, _, lo, hi), (_, _, lo_ref, hi_ref) in zip(spans, expected, strict=True):
         assert lo_ref - 6e-3 <= lo <= lo_ref + 2.32, (lo, lo_ref)
         assert hi_ref - 2.32 <= hi <= hi_ref + 6e-3, (hi, hi_ref)
+
+
+def _spans_by_loop(x, y, psi, gates):
+    """The documented rule point by point (a plain loop, for the test): per corner, every sample
+    with its x in the gate, and every segment's crossing of x_start / x_end (interpolated)."""
+    out = []
+    for gate in gates:
+        points = []
+        for a in (0.3 + 2.4, 0.3 - 2.4):
+            for b in (0.9, -0.9):
+                cx = [xi + a * math.cos(p) - b * math.sin(p) for xi, p in zip(x, psi, strict=True)]
+                cy = [yi + a * math.sin(p) + b * math.cos(p) for yi, p in zip(y, psi, strict=True)]
+                points += [(u, v) for u, v in zip(cx, cy, strict=True) if gate.x_start <= u <= gate.x_end]
+                for k in range(len(cx) - 1):
+                    for level in (gate.x_start, gate.x_end):
+                        u0, u1 = cx[k], cx[k + 1]
+                        if (u0 - level) * (u1 - level) <= 0 and u0 != u1:
+                            points.append((level, cy[k] + (level - u0) / (u1 - u0) * (cy[k + 1] - cy[k])))
+        for side, sign, bound in (("left", 1.0, gate.y_max), ("right", -1.0, gate.y_min)):
+            xs = [u for u, v in points if sign * v > sign * bound]
+            if xs:
+                out.append((gate.section, side, min(xs), max(xs)))
+    return out
+
+
+def test_cone_hit_spans_are_the_rule_applied_point_by_point():
+    # Reversing and weaving cars, short and NaN-glitched traces: the spans are those of the rule
+    # applied sample by sample and crossing by crossing (a loop), to rounding (1e-9 m). A glitched
+    # row (NaN x or psi) hides only its own corners' points, not a neighbour's.
+    rng = np.random.default_rng(7)
+    cases = [
+        (np.array([np.nan, 0.0]), np.array([0.0, 1.9]), np.zeros(2)),  # the finite sample hits (x 2.7)
+        (np.array([-30.0, 2.0, 5.0, 8.0]), np.array([0.0, 0.0, 0.0, 1.9]), np.array([0.0, 0.0, np.nan, 0.0])),
+    ]
+    for n in (1, 2, 3, 40, 400):
+        t = np.arange(n) * 0.1
+        x = 10.0 + 25.0 * np.sin(rng.uniform(0.2, 2.0) * t + rng.uniform(0, 6))
+        cases.append((x, rng.normal(0.0, 1.5, n), rng.normal(0.0, 0.5, n)))
+    for x, y, psi in cases:
+        ts = frame(np.arange(x.size) * 0.1, x=x, y=y, psi=psi)
+        got, expected = m.cone_hit_spans(ts, GATES, **BODY), _spans_by_loop(x, y, psi, GATES)
+        assert [h[:2] for h in got] == [h[:2] for h in expected], (x, got, expected)
+        for (_, _, lo, hi), (_, _, lo_ref, hi_ref) in zip(got, expected, strict=True):
+            assert lo == pytest.approx(lo_ref, abs=1e-9) and hi == pytest.approx(hi_ref, abs=1e-9)
+    assert m.cone_hit_spans(frame(np.arange(2) * 0.1, x=cases[0][0], y=cases[0][1]), GATES, **BODY) == [
+        (1, "left", pytest.approx(2.7, abs=1e-12), pytest.approx(2.7, abs=1e-12))  # front left: 0 + 2.7, 1.9 + 0.9
+    ]
 
 
 def test_lane_change_deviation_exit_speed_and_status():
