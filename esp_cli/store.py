@@ -840,6 +840,9 @@ def _fsync_dir(folder: Path) -> None:
 TIMESERIES_WRITE = {"use_dictionary": ["run_id"], "write_statistics": ["run_id", "t"], "write_batch_size": 16384}
 # (write_batch_size: the column writers take the values 16384 at a time, not 1024: the same bytes
 # (pages still close at data_page_size), 0.26 ms less of a lane change's 2.9 ms encoding, measured)
+# A runs file is one row: dictionary pages repeat nothing there (0.33 ms of its 2.8 ms encoding,
+# measured on a busy machine; statistics stay, for readers that filter files on them).
+RUNS_WRITE = {"use_dictionary": False}
 
 
 def _encode(table: pa.Table, **options: Any) -> pa.Buffer:
@@ -915,7 +918,7 @@ def write_run(
         run_file.unlink()
         _fsync_dir(run_file.parent)
     _write_atomic(ts_bytes, _timeseries_file(store, run_id))
-    _write_atomic(_encode(runs_table), run_file)
+    _write_atomic(_encode(runs_table, **RUNS_WRITE), run_file)
     _remember(store, run_id, runs_table)
     return record
 
@@ -935,7 +938,7 @@ def rewrite_row(store: Path | str, row: Mapping[str, Any]) -> None:
     kept = _keep_nulls(_run_file(store, run_id), row)
     if kept is not row:
         table = _run_table(kept)
-    _write_atomic(_encode(table), _run_file(store, run_id))
+    _write_atomic(_encode(table, **RUNS_WRITE), _run_file(store, run_id))
     # indexed as whole only if its timeseries still is the file the row records (a stat and a sha256):
     # a file changed since (outside esp) is then found by the next run's check, not trusted by stamp
     size, digest = row.get("timeseries_bytes"), row.get("timeseries_sha256")
