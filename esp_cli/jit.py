@@ -250,9 +250,10 @@ def compiled_aside(caller, callee, args: tuple, early: bool = False) -> Iterator
     cache. Whatever goes wrong there (the process cannot start, fails, is slow, other types are
     asked for) ends the same way: this process compiles ``callee`` itself, as without the context.
     At the context's end the second process is waited for (it may be writing numba's cache), and
-    killed only past ``ASIDE_WAIT_S``, or at once when the work inside raised: never inside a
-    save of numba's cache (:func:`_saves_locked`). Nothing starts with one core, or with the JIT
-    off. The compiled code is numba's either way.
+    killed only past ``ASIDE_WAIT_S``, or at once when the work inside raised; a kill at any point
+    (Ctrl-C's ``os._exit`` kills it through its parent's death too) leaves numba's cache readable
+    and right (:func:`_safe_saves`). Nothing starts with one core, or with the JIT off. The
+    compiled code is numba's either way.
 
     ``early``: start the second process on entering the context when ``callee``'s on-disk cache
     lacks those types (:func:`_cached`: its index is read, nothing is loaded), not when ``caller``
@@ -298,7 +299,7 @@ def compiled_aside(caller, callee, args: tuple, early: bool = False) -> Iterator
                 pass
         return type(callee).compile(callee, sig)
 
-    with _ASIDE_LOCK, _saves_locked(lambda: child.get("lock")):  # one context at a time: the same attributes
+    with _ASIDE_LOCK, _safe_saves():  # one context at a time: each installs and removes the same attributes
         failed = False
         try:
             if early:
@@ -320,40 +321,61 @@ def compiled_aside(caller, callee, args: tuple, early: bool = False) -> Iterator
 
 
 @contextmanager
-def _saves_locked(lock_file: Callable[[], str | None]) -> Iterator[None]:
-    """numba's on-disk cache saves in this process under an exclusive ``flock`` on the file
-    ``lock_file()`` names (None: as numba's own): the file of a second process of
-    :func:`compiled_aside`, whose saves take it too.
+def _safe_saves() -> Iterator[None]:
+    """numba's on-disk cache saves in this process made safe against the second process of
+    :func:`compiled_aside` saving at the same time and against a kill at any point.
 
-    Written here because numba's save is a read-modify-write of a function's index: it reads the
-    index, names a data file after the entries it finds, writes the index, pickles the code and
-    writes the data. Two processes saving *different* signatures of one function at once (a helper
-    both the plant and the controller call) could take the same data file's name, and the index
-    would then point one signature at the other's machine code; a process killed between its index
-    and its data could leave a new entry pointing at an older data file of that name. Under the
-    lock neither happens: saves take turns, and this process takes the lock before it ever kills
-    the second one (:func:`_end_aside`). Today every shared helper has one signature. Where
-    ``fcntl`` is missing or the file cannot be opened the save runs as numba's own."""
+    Written here because numba's save (``IndexDataCacheFile.save``, numba 0.60-0.68) reads a
+    function's index, names a data file after the entries it finds, writes the index, then the
+    data. Two processes saving *different* signatures of one function at once (a helper both the
+    plant and the controller call) could take the same data file's name, the index then pointing
+    one signature at the other's machine code; and a process killed between the index and the data
+    (Ctrl-C: the CLI's ``os._exit`` takes the second process down through its parent's death) could
+    leave a new entry pointing at an older data file of that name, which numba would load. Here a
+    save runs under an exclusive ``flock`` on ``.esp-save.lock`` in the cache's folder (the two
+    processes take turns), and writes the data before the index: killed in between, the index
+    does not name the new entry and numba compiles again. Today every helper both processes
+    compile has one signature. Where numba's cache internals or ``fcntl`` are not as expected the
+    save is numba's own. Nested uses install it once."""
     try:
         import fcntl
+        import itertools
 
         from numba.core import caching
     except ImportError:
         yield
         return
     original = caching.IndexDataCacheFile.save
+    needed = ("_cache_path", "_load_index", "_data_name", "_save_data", "_save_index")
+    if getattr(original, "esp_safe", False) or not all(
+        hasattr(caching.IndexDataCacheFile, n) for n in needed[1:]
+    ):  # installed by an outer context already, or not the numba this was written for
+        yield
+        return
 
     def save(self, key, data):
-        path = lock_file()
-        if path is None:
-            return original(self, key, data)
         try:
-            with open(path, "a") as handle:  # the lock goes with the file's closing
-                fcntl.flock(handle, fcntl.LOCK_EX)
-                return original(self, key, data)
-        except OSError:  # the lock file gone or refused: numba's own save
+            handle = open(Path(self._cache_path) / ".esp-save.lock", "a")  # noqa: SIM115 - held across the save
+        except (OSError, AttributeError):
             return original(self, key, data)
+        with handle:  # the lock goes with the file's closing
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX)
+                overloads = self._load_index()
+                data_name = overloads.get(key)
+                if data_name is not None:  # a key saved before: its data file is replaced (numba does so too)
+                    self._save_data(data_name, data)
+                    return None
+                existing = set(overloads.values())
+                data_name = next(n for n in map(self._data_name, itertools.count(1)) if n not in existing)
+                overloads[key] = data_name
+            except (OSError, AttributeError):
+                return original(self, key, data)
+            self._save_data(data_name, data)  # the data first, then the index that names it
+            self._save_index(overloads)
+            return None
 
+    save.esp_safe = True
     caching.IndexDataCacheFile.save = save
     try:
         yield
@@ -365,11 +387,10 @@ _ASIDE_LOCK = threading.RLock()
 
 
 def _end_aside(child: dict[str, Any], at_once: bool = False) -> None:
-    """Let the second process finish (it may be writing numba's cache), end it only past
+    """Let the second process finish (it may be writing numba's cache), kill it only past
     ``ASIDE_WAIT_S`` (``at_once``: now, when the context's work failed: with an early start a
-    car that cannot be built would otherwise keep its error waiting for a whole compilation), and
-    remove its job and lock files. It is killed holding its lock file: never inside a save
-    (:func:`_saves_locked`)."""
+    car that cannot be built would otherwise keep its error waiting for a whole compilation;
+    a kill inside a save is safe, :func:`_safe_saves`), and remove its job file if it did not."""
     import contextlib
     import os
     import subprocess
@@ -379,38 +400,15 @@ def _end_aside(child: dict[str, Any], at_once: bool = False) -> None:
         try:
             process.wait(timeout=0 if at_once else ASIDE_WAIT_S)
         except subprocess.TimeoutExpired:  # too slow: end it (the caller has what it needs)
-            _kill_outside_saves(process, child.get("lock"))
+            process.kill()
+            process.wait()
         except BaseException:  # interrupted while waiting: end it, and let the interruption go on
-            _kill_outside_saves(process, child.get("lock"))
+            process.kill()
+            process.wait()
             raise
         finally:
-            for name in (child.get("job"), child.get("lock")):
-                if name is not None:
-                    with contextlib.suppress(OSError):
-                        os.unlink(name)
-
-
-def _kill_outside_saves(process, lock: str | None) -> None:
-    """Kill ``process`` while holding ``lock`` (the file its cache saves take), so that it dies
-    between saves, never inside one (a save takes milliseconds)."""
-    import contextlib
-
-    handle = None
-    try:
-        import fcntl
-
-        handle = open(lock, "a") if lock is not None else None  # noqa: SIM115 - held across the kill
-        if handle is not None:
-            fcntl.flock(handle, fcntl.LOCK_EX)
-    except (ImportError, OSError):
-        pass
-    try:
-        process.kill()
-        process.wait()
-    finally:
-        if handle is not None:
             with contextlib.suppress(OSError):
-                handle.close()
+                os.unlink(child["job"])
 
 
 def _cached(dispatcher, args: tuple) -> bool | None:
@@ -433,8 +431,7 @@ def _cached(dispatcher, args: tuple) -> bool | None:
 
 def _start_aside(callee, args: tuple) -> dict[str, Any] | None:
     """Start the process that compiles ``callee`` for the types of ``args`` (:func:`compiled_aside`):
-    its ``process``, ``job`` file, ``lock`` file (:func:`_saves_locked`) and the ``types`` it compiles;
-    None if it cannot be started."""
+    its ``process``, ``job`` file and the ``types`` it compiles; None if it cannot be started."""
     import contextlib
     import os
     import pickle
@@ -443,17 +440,14 @@ def _start_aside(callee, args: tuple) -> dict[str, Any] | None:
 
     from numba import typeof
 
-    name = lock = None
+    name = None
     try:
         types = tuple(typeof(a) for a in args)
-        handle, lock = tempfile.mkstemp(prefix="esp-compile-aside-", suffix=".lock")
-        os.close(handle)
         job = {
             "module": callee.py_func.__module__,
             "qualname": callee.py_func.__qualname__,
             "args": args,
             "types": [str(t) for t in types],
-            "lock": lock,
         }
         handle, name = tempfile.mkstemp(prefix="esp-compile-aside-", suffix=".pickle")
         with os.fdopen(handle, "wb") as file:
@@ -468,12 +462,11 @@ def _start_aside(callee, args: tuple) -> dict[str, Any] | None:
             command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env
         )
     except Exception:  # noqa: BLE001 - untypable or unpicklable arguments, no interpreter, no temp space
-        for path in (name, lock):
-            if path is not None:
-                with contextlib.suppress(OSError):
-                    os.unlink(path)
+        if name is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(name)
         return None
-    return {"process": process, "job": name, "lock": lock, "types": types}
+    return {"process": process, "job": name, "types": types}
 
 
 def _compile_aside_main(path: str, parent: int | None = None) -> int:
@@ -498,7 +491,7 @@ def _compile_aside_main(path: str, parent: int | None = None) -> int:
     types = tuple(typeof(a) for a in job["args"])
     if [str(t) for t in types] != job["types"]:  # e.g. an array's layout lost in pickling
         return 3
-    with _saves_locked(lambda: job.get("lock")):
+    with _safe_saves():
         _dispatcher(_by_name(job["module"], job["qualname"])).compile(types)
     return 0
 
@@ -506,7 +499,7 @@ def _compile_aside_main(path: str, parent: int | None = None) -> int:
 def clear_cache() -> int:
     """Delete the package's numba cache files; returns how many were removed."""
     count = 0
-    for pattern in ("*.nbi", "*.nbc"):
+    for pattern in ("*.nbi", "*.nbc", ".esp-save.lock"):
         for path in Path(__file__).resolve().parent.rglob(pattern):
             path.unlink(missing_ok=True)
             count += 1

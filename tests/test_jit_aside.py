@@ -132,11 +132,10 @@ def test_cache_saves_wait_for_the_other_process_lock(tmp_path: Path) -> None:
 
     from esp_cli import jit
 
-    lock = tmp_path / "aside.lock"
     cache = caching.IndexDataCacheFile(str(tmp_path), "f", ("stamp", 1))
-    with open(lock, "a") as other:  # the second process, holding the lock
+    with open(tmp_path / ".esp-save.lock", "a") as other:  # the second process, inside a save
         fcntl.flock(other, fcntl.LOCK_EX)
-        with jit._saves_locked(lambda: str(lock)):
+        with jit._safe_saves(), jit._safe_saves():  # (nested: installed once, no lock on itself)
             saver = threading.Thread(target=cache.save, args=(("sig", "magic", "hash"), b"code"))
             saver.start()
             saver.join(0.5)
@@ -146,33 +145,53 @@ def test_cache_saves_wait_for_the_other_process_lock(tmp_path: Path) -> None:
     assert blocked  # it waited for the lock
     assert not saver.is_alive()
     assert cache._load_index() == {("sig", "magic", "hash"): "f.1.nbc"}  # and then saved
-    for context in (jit._saves_locked(lambda: None), contextlib.nullcontext()):  # no lock file; outside
-        unlocked = caching.IndexDataCacheFile(str(tmp_path), f"g{id(context)}", ("stamp", 1))
-        with open(lock, "a") as other, context:
-            fcntl.flock(other, fcntl.LOCK_EX)
-            unlocked.save(("sig",), b"x")  # numba's own: does not wait
-        assert list(unlocked._load_index().values()) == [f"g{id(context)}.1.nbc"]
+    assert cache.load(("sig", "magic", "hash")) == b"code"
+    unlocked = caching.IndexDataCacheFile(str(tmp_path), "g", ("stamp", 1))
+    with open(tmp_path / ".esp-save.lock", "a") as other:  # outside the context numba's save is its own
+        fcntl.flock(other, fcntl.LOCK_EX)
+        unlocked.save(("sig",), b"x")
+    assert unlocked._load_index() == {("sig",): "g.1.nbc"}
 
 
-def test_the_second_process_is_killed_only_outside_its_saves(tmp_path: Path) -> None:
-    import threading
-    import time
+@pytest.mark.parametrize("safe", [True, False])
+def test_a_save_killed_midway_never_points_a_new_key_at_old_code(tmp_path: Path, monkeypatch, safe: bool) -> None:
+    # An older build of the function left f.1.nbc (its index's stamp is now stale: a miss). A new
+    # build's save is killed between its two writes. numba's own order (the index first) then
+    # points the new key at the old code; the safe one (the data first) leaves a miss.
+    from numba.core import caching
 
-    fcntl = pytest.importorskip("fcntl")
     from esp_cli import jit
 
-    lock = tmp_path / "aside.lock"
-    process = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
-    with open(lock, "a") as saving:  # the second process inside a save
-        fcntl.flock(saving, fcntl.LOCK_EX)
-        killer = threading.Thread(target=jit._kill_outside_saves, args=(process, str(lock)))
-        killer.start()
-        time.sleep(0.5)
-        alive_during_save = process.poll() is None
-        fcntl.flock(saving, fcntl.LOCK_UN)  # the save ends
-        killer.join(10)
-    assert alive_during_save
-    assert process.returncode == -9
+    old = caching.IndexDataCacheFile(str(tmp_path), "f", ("old source", 1))
+    old.save(("sig",), b"OLD machine code")
+    new = caching.IndexDataCacheFile(str(tmp_path), "f", ("new source", 2))
+    assert new.load(("sig",)) is None  # the stale index is not read
+
+    class Killed(BaseException):
+        pass
+
+    writes = []
+    real_index, real_data = caching.IndexDataCacheFile._save_index, caching.IndexDataCacheFile._save_data
+
+    def second_write_dies(real):
+        def write(self, *args):
+            if writes:
+                raise Killed
+            writes.append(real)
+            return real(self, *args)
+
+        return write
+
+    monkeypatch.setattr(caching.IndexDataCacheFile, "_save_index", second_write_dies(real_index))
+    monkeypatch.setattr(caching.IndexDataCacheFile, "_save_data", second_write_dies(real_data))
+    with contextlib.ExitStack() as stack:
+        if safe:
+            stack.enter_context(jit._safe_saves())
+        with pytest.raises(Killed):
+            new.save(("sig",), b"NEW machine code")
+    monkeypatch.undo()
+    fresh = caching.IndexDataCacheFile(str(tmp_path), "f", ("new source", 2))
+    assert fresh.load(("sig",)) == (None if safe else b"OLD machine code")
 
 
 @pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"), reason="compiles")
