@@ -191,7 +191,7 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
     return (angle + np.pi) % (2.0 * np.pi) - np.pi
 
 
-def sample_rate(ts: pd.DataFrame, rtol: float = 1e-3) -> float:
+def sample_rate(ts: Trace, rtol: float = 1e-3) -> float:
     """Sample rate (Hz) of ``ts`` from its ``t`` column; ValueError if the steps differ by more than ``rtol``."""
     dt = np.diff(_col(ts, "t"))
     step = float(np.median(dt))
@@ -296,7 +296,7 @@ def general_metrics(ts: Trace) -> Metrics:
 
 
 def body_corners(
-    ts: pd.DataFrame, body_length: float, body_width: float, body_centre_ahead: float
+    ts: Trace, body_length: float, body_width: float, body_centre_ahead: float
 ) -> list[tuple[np.ndarray, np.ndarray]]:
     """Road-frame paths (x, y) (m) of the four corners of the body rectangle.
 
@@ -331,7 +331,7 @@ def _xy_within(cx: np.ndarray, cy: np.ndarray, x_start: float, x_end: float) -> 
 
 
 def cone_hit_spans(
-    ts: pd.DataFrame, gates: Sequence[Gate], body_length: float, body_width: float, body_centre_ahead: float
+    ts: Trace, gates: Sequence[Gate], body_length: float, body_width: float, body_centre_ahead: float
 ) -> list[tuple[Any, str, float, float]]:
     """The gate boundaries the body crosses, with where: ``(gate.section, 'left' | 'right',
     x_first, x_last)`` per hit, x_first..x_last (m) the road-frame x range over which a body
@@ -367,7 +367,7 @@ def cone_hit_spans(
 
 
 def cone_hit_boundaries(
-    ts: pd.DataFrame, gates: Sequence[Gate], body_length: float, body_width: float, body_centre_ahead: float
+    ts: Trace, gates: Sequence[Gate], body_length: float, body_width: float, body_centre_ahead: float
 ) -> list[tuple[Any, str]]:
     """The gate boundaries the body crosses: one ``(gate.section, 'left' | 'right')`` per hit
     (:func:`cone_hit_spans` without the where)."""
@@ -387,7 +387,7 @@ def centre_line_heading(centre_line: PathFunction, h: float = 1e-3) -> Callable[
 
 
 def lane_change_metrics(
-    ts: pd.DataFrame,
+    ts: Trace,
     gates: Sequence[Gate],
     centre_line: PathFunction,
     body_length: float,
@@ -449,7 +449,7 @@ def swa_reversal(t: np.ndarray, swa: np.ndarray, bos: float) -> tuple[float, flo
 
 
 def swd_metrics(
-    ts: pd.DataFrame,
+    ts: Trace,
     bos: float,
     cos: float,
     amplitude: float,
@@ -579,7 +579,7 @@ def _round_half_up(value: float, step: float) -> float:
     return math.floor(value / step + 0.5) * step
 
 
-def _sis_a_deg(ts: pd.DataFrame, window: tuple[float, float], target: float, resolution_deg: float) -> float:
+def _sis_a_deg(ts: Trace, window: tuple[float, float], target: float, resolution_deg: float) -> float:
     ay, swa = _col(ts, "ay"), _col(ts, "delta_sw")
     used = (np.abs(ay) >= window[0]) & (np.abs(ay) <= window[1]) & np.isfinite(swa)
     if np.count_nonzero(used) < 2 or np.ptp(ay[used]) == 0:
@@ -591,7 +591,7 @@ def _sis_a_deg(ts: pd.DataFrame, window: tuple[float, float], target: float, res
 
 
 def sis_a(
-    ts: pd.DataFrame,
+    ts: Trace,
     window: tuple[float, float] = (0.1 * G, 0.5 * G),
     target: float = 0.3 * G,
     resolution_deg: float = 0.1,
@@ -607,7 +607,7 @@ def sis_a(
 
 
 def sis_metrics(
-    ts: pd.DataFrame,
+    ts: Trace,
     window: tuple[float, float] = (0.1 * G, 0.5 * G),
     target: float = 0.3 * G,
     resolution_deg: float = 0.1,
@@ -645,7 +645,7 @@ def _step_response(t: np.ndarray, y: np.ndarray, t50: float, steady: np.ndarray)
     return y_ss, t_response, t_peak, overshoot
 
 
-def step_steer_metrics(ts: pd.DataFrame, steady_window_s: float = 1.0) -> Metrics:
+def step_steer_metrics(ts: Trace, steady_window_s: float = 1.0) -> Metrics:
     """ISO 7401 step-steer figures (STANDARDS §3) [C for the method].
 
     Steady values are the means over the last ``steady_window_s`` (default 1 s [U]) of the
@@ -708,7 +708,7 @@ def understeer_gradient(
     return math.degrees(slope - wheelbase / v**2) * G
 
 
-def circle_metrics(ts: pd.DataFrame, steering_ratio: float, wheelbase: float, ay_max: float = 4.0) -> Metrics:
+def circle_metrics(ts: Trace, steering_ratio: float, wheelbase: float, ay_max: float = 4.0) -> Metrics:
     """``{'understeer_gradient_deg_per_g': K}`` of a constant-speed circle run (ISO 4138).
 
     Every sample of ``ts`` (columns ay, delta_sw, v) is taken as a steady-state point — the
@@ -725,7 +725,7 @@ def circle_metrics(ts: pd.DataFrame, steering_ratio: float, wheelbase: float, ay
 # ---------------------------------------------------------------------------------------
 
 
-def braking_metrics(ts: pd.DataFrame, brake_start_time: float, stop_speed: float = 0.05) -> Metrics:
+def braking_metrics(ts: Trace, brake_start_time: float, stop_speed: float = 0.05) -> Metrics:
     """Figures of a straight-line stop from ``brake_start_time`` (s).
 
     v0 = v(brake start), interpolated. Distances are path lengths ∫ v dt (trapezoidal, v the
@@ -771,7 +771,7 @@ def braking_metrics(ts: pd.DataFrame, brake_start_time: float, stop_speed: float
     }
 
 
-def steady_values(ts: pd.DataFrame, window_s: float = 1.0) -> Metrics:
+def steady_values(ts: Trace, window_s: float = 1.0) -> Metrics:
     """Means over the last ``window_s`` seconds: ``steady_yaw_rate_degps``,
     ``steady_side_slip_deg``, ``steady_ay_mps2`` (a constant-steer run's steady state)."""
     t = _col(ts, "t")

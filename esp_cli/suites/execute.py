@@ -188,7 +188,7 @@ class Context:
             columns = timeseries_columns(records, esp_records)
             ts = frame_of(columns, run) if frame else MappingProxyType(columns)
             # the figures every run has, read from the columns (the frame's own, unedited yet): no
-            # pandas lookup per column; the maneuver type's compute gets the frame
+            # pandas lookup per column; the maneuver type's compute gets the frame or the columns (frame=False)
             status = run_status(code, columns, setup)
             row = _row(spec, self.vehicle, run, status, details, config)
             row.update(metrics.general_metrics(columns))
@@ -213,7 +213,8 @@ class Context:
             row.update(store.write_run(self.store_dir, row, columns))
         if on_run is not None:
             on_run(row, False)
-        return RunResult(row, ts if frame else None, columns=columns)
+        frame_now = ts if frame else None  # kept once: the frame, or the columns to build it from when read
+        return RunResult(row, frame_now, columns=columns if frame_now is None else None)
 
 
 # --------------------------------------------------------------------------- preparing a spec

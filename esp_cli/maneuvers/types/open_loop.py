@@ -27,7 +27,7 @@ from ..registry import ManeuverType, register
 from .sis import resolve_amplitude, sis_a
 
 if TYPE_CHECKING:
-    import pandas as pd
+    from ...metrics import Trace
 
 # The simulation side (numpy, the metrics, the plant) loads when a run is set up: ``esp check`` and
 # planning load this module for its names and checks only.
@@ -156,7 +156,7 @@ def execute(ctx):
     return results
 
 
-def circle_gradient(ts: pd.DataFrame, extra: dict, m, vehicle) -> float:
+def circle_gradient(ts: Trace, extra: dict, m, vehicle) -> float:
     """Steady points: the mean of the last second of every held steering step."""
     import numpy as np
 
