@@ -314,7 +314,8 @@ def test_one_figure_renders_fast(tmp_path):
     runs = runs_table(hits={"direct": [[3, "right", 52.0, 55.5]]})
     series = series_for(runs)
     run_figure(runs, series, "warm-up", tmp_path / "warm.png")  # first call loads fonts
-    # CPU time, not wall time: on a shared 2-core machine the wall clock measured 2.2 s under load
-    start = time.process_time()
+    # CPU time of this thread, not wall time (on a shared 2-core machine the wall clock measured 2.2 s
+    # under load) nor the process's (a full test run read 2.0 s once: other threads count there too)
+    start = time.thread_time()
     run_figure(runs, series, "ISO 3888-1", tmp_path / "f.png", note="left-hand runs")
-    assert time.process_time() - start < 2.0  # ~0.6 s measured; the bound catches gross regressions, not noise
+    assert time.thread_time() - start < 2.0  # ~0.6 s measured; the bound catches gross regressions, not noise
