@@ -315,7 +315,28 @@ def test_one_figure_renders_fast(tmp_path):
     series = series_for(runs)
     run_figure(runs, series, "warm-up", tmp_path / "warm.png")  # first call loads fonts
     # CPU time of this thread, not wall time (on a shared 2-core machine the wall clock measured 2.2 s
-    # under load) nor the process's (a full test run read 2.0 s once: other threads count there too)
+    # under load), against a plain matplotlib figure rendered here too: late in a full test run every
+    # render is slower (the plain one 0.21 s alone, 0.82 s there; this one 0.95 and 1.70 s), the ratio
+    # is not (4.5 and 2.1). The bound catches gross regressions, not noise.
+    reference(tmp_path / "r.png")
     start = time.thread_time()
     run_figure(runs, series, "ISO 3888-1", tmp_path / "f.png", note="left-hand runs")
-    assert time.thread_time() - start < 2.0  # ~0.6 s measured; the bound catches gross regressions, not noise
+    seconds = time.thread_time() - start
+    start = time.thread_time()
+    reference(tmp_path / "r.png")
+    assert seconds < 10.0 * (time.thread_time() - start), seconds
+
+
+def reference(path) -> None:
+    """A plain figure of fixed size: four axes of six 2000-point lines, saved at 100 dpi."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(8, 6))
+    FigureCanvasAgg(fig)
+    x = np.linspace(0.0, 10.0, 2000)
+    for k in range(4):
+        ax = fig.add_subplot(2, 2, k + 1)
+        for j in range(6):
+            ax.plot(x, np.sin(j * x))
+    fig.savefig(path, dpi=100)
