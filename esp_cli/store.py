@@ -745,7 +745,58 @@ def _run_table(row: Mapping[str, Any]) -> pa.Table:
     schema = RUN_SCHEMA
     if not all(f.metadata for f in schema):  # a type's labels registered after its columns
         schema = _with_units(schema, "runs")
-    return pa.Table.from_pylist([coerced], schema=schema)  # one call, not one array per column
+    return pa.Table.from_arrays([_cell(coerced[f.name], f.type) for f in schema], schema=schema)
+
+
+# The store builds its Arrow arrays from NumPy buffers itself (Array.from_buffers) rather than
+# with pa.array or Table.from_pylist: those import pandas on their first call (to ask whether the
+# values are a pandas object), 0.35-0.45 s of a one-run ``esp run`` that otherwise never loads it
+# (measured). The Parquet bytes are the same (test_store: against Table.from_pylist / pa.array).
+_NULL = pa.py_buffer(np.zeros(1, dtype=np.uint8))  # a one-row validity bitmap: null
+_NUMPY = {pa.float64(): np.float64, pa.int64(): np.int64}
+
+
+def _cell(value: Any, typ: pa.DataType) -> pa.Array:
+    """A one-row array of one of :func:`_coerce`'s values (str, float, int, bool, UTC datetime or
+    None) in column type ``typ``."""
+    null = value is None
+    if pa.types.is_string(typ):
+        data = b"" if null else value.encode("utf-8")
+        values = [pa.py_buffer(np.array([0, len(data)], dtype=np.int32)), pa.py_buffer(data)]
+    elif pa.types.is_timestamp(typ):  # microseconds since the epoch, UTC (RUN_SCHEMA's unit)
+        values = [pa.py_buffer(np.array([0 if null else (value - _EPOCH) // timedelta(microseconds=1)], np.int64))]
+    elif pa.types.is_boolean(typ):
+        values = [pa.py_buffer(np.array([0 if null else int(value)], dtype=np.uint8))]
+    else:  # float64, int64
+        values = [pa.py_buffer(np.array([0 if null else value], dtype=_NUMPY[typ]))]
+    return pa.Array.from_buffers(typ, 1, [_NULL if null else None, *values], null_count=int(null))
+
+
+def _repeated(text: str, rows: int) -> pa.Array:
+    """A string array of ``text`` on each of ``rows`` rows (built whole: Array.take would load
+    pyarrow.compute, 0.07 s of a process's start)."""
+    data = text.encode("utf-8")
+    offsets = np.arange(rows + 1, dtype=np.int64) * len(data)
+    if offsets[-1] > np.iinfo(np.int32).max:
+        raise ValueError(f"{rows} rows of run id {text!r} exceed a string column's 2 GiB")
+    return pa.Array.from_buffers(
+        pa.string(), rows, [None, pa.py_buffer(offsets.astype(np.int32)), pa.py_buffer(data * rows)]
+    )
+
+
+def _float_array(values: np.ndarray) -> pa.Array:
+    """A float64 array of the 1-D ``values`` (NaN a value, not null: as pa.array builds it)."""
+    if values.ndim != 1:
+        raise ValueError(f"{values.ndim}-dimensional, not a column")
+    return pa.Array.from_buffers(pa.float64(), len(values), [None, pa.py_buffer(np.ascontiguousarray(values))])
+
+
+def _bool_array(values: np.ndarray) -> pa.Array:
+    """A bool array of the truth of ``values`` (bit-packed, least significant bit first: Arrow's layout)."""
+    if values.ndim != 1:
+        raise ValueError(f"{values.ndim}-dimensional, not a column")
+    bits = np.packbits(np.asarray(values, dtype=bool), bitorder="little")
+    return pa.Array.from_buffers(pa.bool_(), len(values), [None, pa.py_buffer(bits)])
 
 
 def _timeseries_schema(names: tuple[str, ...]) -> pa.Schema:
@@ -793,7 +844,7 @@ def _timeseries_table(run_id: str, frame: pd.DataFrame | Mapping[str, Any]) -> p
         if len(given) != rows or not (given == run_id).all():
             raise ValueError(f"timeseries run_id column disagrees with the row's run_id {run_id!r}")
     # the run's id on every row: one string taken n times (as fast as Arrow builds it)
-    arrays = [pa.array([run_id], type=pa.string()).take(np.zeros(rows, dtype=np.int64))]
+    arrays = [_repeated(run_id, rows)]
     for name in names[1:]:
         col = frame[name]
         try:
@@ -801,10 +852,10 @@ def _timeseries_table(run_id: str, frame: pd.DataFrame | Mapping[str, Any]) -> p
                 values = np.asarray(col, dtype=float) if is_mapping else col.to_numpy(dtype=float)
                 if not np.isfinite(values).all():
                     raise ValueError("not finite")
-                arrays.append(pa.array(values != 0.0, type=pa.bool_()))
+                arrays.append(_bool_array(values != 0.0))
             else:
                 values = np.asarray(col, dtype=np.float64) if is_mapping else col.to_numpy(dtype=np.float64)
-                arrays.append(pa.array(values, type=pa.float64()))
+                arrays.append(_float_array(values))
         except (TypeError, ValueError) as exc:
             kind = "a finite flag" if name in BOOL_SIGNALS else "float"
             raise ValueError(f"timeseries column {name!r} of run {run_id!r} is not {kind}: {exc}") from None
@@ -880,7 +931,7 @@ def _write_atomic(data: pa.Buffer | bytes, final: Path) -> None:
 def _with_value(table: pa.Table, name: str, value: Any) -> pa.Table:
     index = table.schema.get_field_index(name)
     field = table.schema.field(index)
-    return table.set_column(index, field, pa.array([value], type=field.type))
+    return table.set_column(index, field, _cell(value, field.type))
 
 
 def write_run(
@@ -1521,6 +1572,19 @@ def _json_value(value: Any) -> Any:
     return value
 
 
+def _json_rows(table: pa.Table) -> list[dict[str, Any]]:
+    """The rows of a runs table with :func:`_json_value`'s values, a time zone's timestamps read as
+    their integers (pyarrow's datetime of one imports pandas: 0.35-0.45 s of a process's start)."""
+    columns = {}
+    for name, column in zip(table.column_names, table.columns, strict=True):
+        if pa.types.is_timestamp(column.type) and column.type.tz is not None and column.type.unit == "us":
+            us = [v for chunk in column.chunks for v in chunk.view(pa.int64()).to_pylist()]
+            columns[name] = [None if v is None else {"utc_us": v} for v in us]
+        else:
+            columns[name] = [_json_value(v) for v in column.to_pylist()]
+    return [dict(zip(columns, values, strict=True)) for values in zip(*columns.values(), strict=True)]
+
+
 def index_entry(store: Path | str, run_id: str) -> dict | None:
     """The index entry of a run stored whole (the caller knows: it wrote it, or :func:`stored_run`
     said so): its files' stamps and its row's values as the runs file holds them (every column it
@@ -1533,12 +1597,12 @@ def index_entry(store: Path | str, run_id: str) -> dict | None:
     if row_stamp is None or ts_stamp is None:
         return None
     try:
-        values = pq.read_table(row_file).to_pylist()
+        values = _json_rows(pq.read_table(row_file))
     except (pa.ArrowException, OSError):
         return None
     if len(values) != 1 or values[0].get("run_id") != run_id or _stamp(row_file) != row_stamp:
         return None
-    return {"row": row_stamp, "ts": ts_stamp, "values": {k: _json_value(v) for k, v in values[0].items()}}
+    return {"row": row_stamp, "ts": ts_stamp, "values": values[0]}
 
 
 # The index entries of the runs this process wrote (write_run, rewrite_row): what a writer indexes
@@ -1553,7 +1617,7 @@ def _remember(store: Path, run_id: str, table: pa.Table) -> None:
         return
     if len(_WRITTEN) >= _WRITTEN_MAX:
         _WRITTEN.clear()
-    values = {k: _json_value(v) for k, v in table.to_pylist()[0].items()}
+    values = _json_rows(table)[0]
     _WRITTEN[(str(Path(store).resolve()), run_id)] = {"row": stamps[0], "ts": stamps[1], "values": values}
 
 

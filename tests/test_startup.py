@@ -23,7 +23,7 @@ from esp_cli.bundled import bundled_dir
 
 VEHICLE = bundled_dir("vehicles") / "bmw_530i_e60.yaml"
 MANEUVER = bundled_dir("maneuvers") / "iso3888_1_100kmh.yaml"
-HEAVY = ("numba", "llvmlite", "pandas", "scipy", "pyarrow", "matplotlib", "numpy")
+HEAVY = ("numba", "llvmlite", "pandas", "scipy", "scipy.signal", "pyarrow", "matplotlib", "numpy")
 
 # `esp ARGS` as the console script runs it, then what it loaded (one JSON line at the end)
 PROBE = """
@@ -64,6 +64,19 @@ def test_help_and_check_load_no_numerics(args, allowed):
     assert heavy <= allowed, f"esp {' '.join(args)} loaded {sorted(heavy - allowed)}"
     if args[0] == "check":  # and still checked the file as before: the vehicle's figures from its tyres
         assert ": maneuver 'ISO 3888-1" in output or "C_F 90 kN/rad, C_R 113 kN/rad" in output, output
+
+
+def test_one_run_loads_no_pandas(tmp_path):
+    """A one-run `esp run` simulates, computes its figures and writes its two files without pandas
+    (0.35-0.45 s of its start-up: bench/startup.py); the run is stored as pandas reads it."""
+    output, code, heavy = esp_fresh(
+        "run", "step_steer_iso7401", "--esp", "none", "--jobs", "1", "--store", str(tmp_path)
+    )
+    assert code == 0, output
+    assert output.startswith("1 runs (0 already in the store"), output
+    assert "pandas" not in heavy and "scipy.signal" not in heavy, sorted(heavy)
+    runs = store.read_runs(tmp_path)
+    assert runs["status"].tolist() == ["ok"] and store.read_timeseries(tmp_path, runs["run_id"])["t"].max() > 5.0
 
 
 def _rows_equal(a: dict, b: dict) -> bool:

@@ -7,7 +7,7 @@ import json
 import math
 import subprocess
 import sys
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta, timezone
 
 import numpy as np
 import pandas as pd
@@ -435,3 +435,62 @@ def test_runs_files_carry_design_section_7_columns_and_types(tmp_path):
     assert pa.types.is_timestamp(schema.field("created_utc").type) and schema.field("created_utc").type.tz == "UTC"
     table = pq.read_table(tmp_path / "runs" / "r1.parquet")
     assert table.column("swd_pass")[0].as_py() is None and table.column("cone_hits")[0].as_py() == 2
+
+
+# --------------------------------------------------------------------------- Arrow arrays from buffers
+# The store builds its arrays from NumPy buffers (no pandas in a one-run process): the Parquet
+# bytes must be those of pyarrow's own conversions, Table.from_pylist and pa.array.
+
+
+def _parquet(table: pa.Table, options: dict) -> bytes:
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink, **options)
+    return sink.getvalue().to_pybytes()
+
+
+def _random_value(rng, typ: pa.DataType):
+    if pa.types.is_float64(typ):
+        return rng.choice([None, math.nan, math.inf, -math.inf, -0.0, 5e-324, 1e308, 3, np.float64(0.1), rng.normal()])
+    if pa.types.is_int64(typ):
+        return rng.choice([None, 0, -1, 2**63 - 1, -(2**63), np.int64(7)])
+    if pa.types.is_boolean(typ):
+        return rng.choice([None, True, False, np.bool_(True)])
+    if pa.types.is_timestamp(typ):
+        return rng.choice([None, datetime(1969, 12, 31, 23, 59, 59, 999999, tzinfo=UTC), T0,
+                           datetime(2026, 1, 1, 7, 30, 0, 123456, tzinfo=timezone(timedelta(hours=-5)))])  # fmt: skip
+    return rng.choice([None, "", "a", "é€😀", "x\x00y", "z" * 5000])
+
+
+def test_runs_rows_are_the_bytes_of_pyarrows_own_conversion():
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        row = {k: _random_value(rng, typ) for k, typ in st.RUN_COLUMNS.items()}
+        values = {k: st._coerce(k, v, st.RUN_COLUMNS[k]) for k, v in row.items()}
+        ours = pa.Table.from_arrays([st._cell(values[f.name], f.type) for f in st.RUN_SCHEMA], schema=st.RUN_SCHEMA)
+        theirs = pa.Table.from_pylist([values], schema=st.RUN_SCHEMA)
+        assert _parquet(ours, st.RUNS_WRITE) == _parquet(theirs, st.RUNS_WRITE)
+        assert str(ours.to_pylist()) == str(theirs.to_pylist())  # NaN compares by its text
+        want = {k: st._json_value(v) for k, v in theirs.to_pylist()[0].items()}
+        assert str(st._json_rows(ours)) == str([want])  # the index entry's values (NaN by its text)
+
+
+def test_timeseries_columns_are_the_bytes_of_pa_array():
+    rng = np.random.default_rng(4)
+    for rows in (0, 1, 7, 8, 9, 1000, 20001):
+        values = rng.normal(size=2 * rows)
+        values[rng.random(2 * rows) < 0.1] = rng.choice([np.nan, np.inf, -np.inf, -0.0])
+        for column in (values[:rows], values[::2]):  # contiguous and strided
+            flags = column > 0.0
+            ours = pa.table(
+                {"run_id": st._repeated("run-é", rows), "x": st._float_array(column), "f": st._bool_array(flags)}
+            )
+            theirs = pa.table(
+                {
+                    "run_id": pa.array(["run-é"] * rows, type=pa.string()),
+                    "x": pa.array(column, type=pa.float64()),
+                    "f": pa.array(flags, type=pa.bool_()),
+                }
+            )
+            assert _parquet(ours, st.TIMESERIES_WRITE) == _parquet(theirs, st.TIMESERIES_WRITE), rows
+    with pytest.raises(ValueError, match="2-dimensional"):
+        st._float_array(np.zeros((3, 2)))

@@ -18,9 +18,9 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 from types import MappingProxyType
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 import pyarrow as pa
 
 from .. import __version__, metrics, sensors, store
@@ -46,6 +46,9 @@ from .spec import RunSpec
 from .stored import plan_keys, refresh_plan_keys
 from .validate import check_fault_times, validate_spec  # noqa: F401 - validate_spec: its old home
 from .vehicles import esp_section
+
+if TYPE_CHECKING:  # pandas loads where a frame is built (frame_of): one run's start-up
+    import pandas as pd
 
 STABLE_BETA = math.radians(2.0)  # rad: the band of the stabilisation time
 STABLE_YAW_ERROR = math.radians(3.0)  # rad/s
@@ -82,7 +85,12 @@ class RunResult:
     @property
     def timeseries(self) -> pd.DataFrame:
         if self._frame is None:
-            self._frame = frame_of(self._columns, self.row["run_id"]) if self._columns is not None else pd.DataFrame()
+            if self._columns is None:
+                import pandas as pd
+
+                self._frame = pd.DataFrame()
+            else:
+                self._frame = frame_of(self._columns, self.row["run_id"])
         return self._frame
 
     def __repr__(self) -> str:
@@ -450,7 +458,10 @@ def timeseries_columns(records: np.ndarray, esp_records: np.ndarray | None = Non
 def frame_of(columns: dict[str, np.ndarray], run: str) -> pd.DataFrame:
     """The timeseries frame of :func:`timeseries_columns`' columns: ``run_id`` first, the columns
     copied (the columns are read-only, kept for the store; a maneuver type's ``compute`` may edit
-    its frame in place; the copy costs nothing measurable beside the frame's construction)."""
+    its frame in place; the copy costs nothing measurable beside the frame's construction).
+    pandas loads here: a suite of built-in maneuver types never builds a frame (start-up)."""
+    import pandas as pd
+
     rows = len(columns["t"])
     run_ids = pd.array(pa.array([run], type=pa.string()).take(np.zeros(rows, dtype=np.int64)), dtype="str")
     return pd.DataFrame({"run_id": run_ids, **columns}, copy=True)
