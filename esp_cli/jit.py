@@ -415,7 +415,7 @@ def _cached(dispatcher, args: tuple) -> bool | None:
     """Whether ``dispatcher`` has the numba types of ``args`` compiled in this process or in its
     on-disk cache's index (valid for its source as it is now), without loading anything; None when
     that cannot be told (no cache, untypable arguments, or numba's cache internals, read here
-    through their private names, are not what numba 0.61-0.68 has)."""
+    through their private names, are not what numba 0.60-0.68 has)."""
     try:
         from numba import typeof
 

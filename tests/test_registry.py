@@ -62,6 +62,9 @@ def new_type_file(tmp_path, monkeypatch):
     folder = tmp_path / "more_types"
     folder.mkdir()
     (folder / "held_ramp.py").write_text(textwrap.dedent(MODULE), encoding="utf-8")
+    # the built-ins first: a walk inside the test would import their modules into the copy of the
+    # registry below only, and later tests would find no built-in type (their modules imported)
+    registry.names()
     monkeypatch.setattr(types, "__path__", [*types.__path__, str(folder)])
     monkeypatch.setattr(registry, "_LOADED", False)  # as in a fresh process: the registry walks the package
     # the registration outlives the test otherwise: restore the store's columns and the registry
