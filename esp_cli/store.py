@@ -147,6 +147,7 @@ TIMESERIES_DIR = "timeseries"
 TMP_SUFFIX = ".tmp"
 
 STATUSES: tuple[str, ...] = ("ok", "spun", "diverged", "failed")
+_EPOCH = datetime(1970, 1, 1, tzinfo=UTC)  # created_utc's origin (microseconds since it, UTC)
 
 # Identification of a run. Units: mu [-], speed_mps [m/s], amplitude_deg [deg].
 ID_COLUMNS: dict[str, pa.DataType] = {
@@ -752,7 +753,7 @@ def _run_table(row: Mapping[str, Any]) -> pa.Table:
 # with pa.array or Table.from_pylist: those import pandas on their first call (to ask whether the
 # values are a pandas object), 0.35-0.45 s of a one-run ``esp run`` that otherwise never loads it
 # (measured). The Parquet bytes are the same (test_store: against Table.from_pylist / pa.array).
-_NULL = pa.py_buffer(np.zeros(1, dtype=np.uint8))  # a one-row validity bitmap: null
+_NULL = pa.py_buffer(b"\x00")  # a one-row validity bitmap: null (bytes: immutable, shared by every null cell)
 _NUMPY = {pa.float64(): np.float64, pa.int64(): np.int64}
 
 
@@ -772,13 +773,13 @@ def _cell(value: Any, typ: pa.DataType) -> pa.Array:
     return pa.Array.from_buffers(typ, 1, [_NULL if null else None, *values], null_count=int(null))
 
 
-def _repeated(text: str, rows: int) -> pa.Array:
-    """A string array of ``text`` on each of ``rows`` rows (built whole: Array.take would load
-    pyarrow.compute, 0.07 s of a process's start)."""
-    data = text.encode("utf-8")
+def run_id_array(run_id: str, rows: int) -> pa.Array:
+    """A timeseries' ``run_id`` column: a string array of ``run_id`` on each of ``rows`` rows
+    (built whole: Array.take would load pyarrow.compute, 0.07 s of a process's start)."""
+    data = run_id.encode("utf-8")
     offsets = np.arange(rows + 1, dtype=np.int64) * len(data)
     if offsets[-1] > np.iinfo(np.int32).max:
-        raise ValueError(f"{rows} rows of run id {text!r} exceed a string column's 2 GiB")
+        raise ValueError(f"{rows} rows of run id {run_id!r} exceed a string column's 2 GiB")
     return pa.Array.from_buffers(
         pa.string(), rows, [None, pa.py_buffer(offsets.astype(np.int32)), pa.py_buffer(data * rows)]
     )
@@ -788,7 +789,8 @@ def _float_array(values: np.ndarray) -> pa.Array:
     """A float64 array of the 1-D ``values`` (NaN a value, not null: as pa.array builds it)."""
     if values.ndim != 1:
         raise ValueError(f"{values.ndim}-dimensional, not a column")
-    return pa.Array.from_buffers(pa.float64(), len(values), [None, pa.py_buffer(np.ascontiguousarray(values))])
+    values = np.ascontiguousarray(values, dtype=np.float64)  # native order: the buffer is read as it is
+    return pa.Array.from_buffers(pa.float64(), len(values), [None, pa.py_buffer(values)])
 
 
 def _bool_array(values: np.ndarray) -> pa.Array:
@@ -843,8 +845,8 @@ def _timeseries_table(run_id: str, frame: pd.DataFrame | Mapping[str, Any]) -> p
         given = np.asarray(given, dtype=object) if is_mapping else given.astype(str)
         if len(given) != rows or not (given == run_id).all():
             raise ValueError(f"timeseries run_id column disagrees with the row's run_id {run_id!r}")
-    # the run's id on every row: one string taken n times (as fast as Arrow builds it)
-    arrays = [_repeated(run_id, rows)]
+    # the run's id on every row, built whole (run_id_array)
+    arrays = [run_id_array(run_id, rows)]
     for name in names[1:]:
         col = frame[name]
         try:
@@ -1532,7 +1534,6 @@ def writer_lock(
 
 INDEX_FILE = ".index.json"
 INDEX_FORMAT = 1
-_EPOCH = datetime(1970, 1, 1, tzinfo=UTC)
 
 
 def _stamp(path: Path) -> list[int] | None:
@@ -1572,6 +1573,10 @@ def _json_value(value: Any) -> Any:
     return value
 
 
+_US_MIN = (datetime.min.replace(tzinfo=UTC) - _EPOCH) // timedelta(microseconds=1)
+_US_MAX = (datetime.max.replace(tzinfo=UTC) - _EPOCH) // timedelta(microseconds=1)
+
+
 def _json_rows(table: pa.Table) -> list[dict[str, Any]]:
     """The rows of a runs table with :func:`_json_value`'s values, a time zone's timestamps read as
     their integers (pyarrow's datetime of one imports pandas: 0.35-0.45 s of a process's start)."""
@@ -1579,6 +1584,8 @@ def _json_rows(table: pa.Table) -> list[dict[str, Any]]:
     for name, column in zip(table.column_names, table.columns, strict=True):
         if pa.types.is_timestamp(column.type) and column.type.tz is not None and column.type.unit == "us":
             us = [v for chunk in column.chunks for v in chunk.view(pa.int64()).to_pylist()]
+            if any(v is not None and not _US_MIN <= v <= _US_MAX for v in us):  # as_py refused these
+                raise pa.ArrowInvalid(f"column {name!r} holds a time outside Python's datetime range")
             columns[name] = [None if v is None else {"utc_us": v} for v in us]
         else:
             columns[name] = [_json_value(v) for v in column.to_pylist()]

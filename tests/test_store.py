@@ -455,9 +455,11 @@ def _random_value(rng, typ: pa.DataType):
         return rng.choice([None, 0, -1, 2**63 - 1, -(2**63), np.int64(7)])
     if pa.types.is_boolean(typ):
         return rng.choice([None, True, False, np.bool_(True)])
-    if pa.types.is_timestamp(typ):
-        return rng.choice([None, datetime(1969, 12, 31, 23, 59, 59, 999999, tzinfo=UTC), T0,
-                           datetime(2026, 1, 1, 7, 30, 0, 123456, tzinfo=timezone(timedelta(hours=-5)))])  # fmt: skip
+    if pa.types.is_timestamp(typ):  # fixed edges, and any microsecond from 1900 to 2046
+        some = datetime(1900, 1, 1, tzinfo=UTC) + timedelta(microseconds=int(rng.integers(0, 146 * 365 * 86400e6)))
+        return rng.choice([None, datetime(1969, 12, 31, 23, 59, 59, 999999, tzinfo=UTC), T0, some, some,
+                           datetime(2026, 1, 1, 7, 30, 0, 123456, tzinfo=timezone(timedelta(hours=-5))),
+                           pd.Timestamp("1960-01-01 00:00:00.000001999", tz="UTC")])  # fmt: skip
     return rng.choice([None, "", "a", "é€😀", "x\x00y", "z" * 5000])
 
 
@@ -465,8 +467,12 @@ def test_runs_rows_are_the_bytes_of_pyarrows_own_conversion():
     rng = np.random.default_rng(3)
     for _ in range(300):
         row = {k: _random_value(rng, typ) for k, typ in st.RUN_COLUMNS.items()}
+        row.update(run_id="r1", status="ok", maneuver="m", vehicle="v", variant="none")  # required
+        row["config_json"] = None if row["config_json"] is None else json.dumps({"k": row["config_json"]})
+        if row["created_utc"] is None:  # the writer fills it
+            row["created_utc"] = T0
         values = {k: st._coerce(k, v, st.RUN_COLUMNS[k]) for k, v in row.items()}
-        ours = pa.Table.from_arrays([st._cell(values[f.name], f.type) for f in st.RUN_SCHEMA], schema=st.RUN_SCHEMA)
+        ours = st._run_table(row)
         theirs = pa.Table.from_pylist([values], schema=st.RUN_SCHEMA)
         assert _parquet(ours, st.RUNS_WRITE) == _parquet(theirs, st.RUNS_WRITE)
         assert str(ours.to_pylist()) == str(theirs.to_pylist())  # NaN compares by its text
@@ -478,11 +484,13 @@ def test_timeseries_columns_are_the_bytes_of_pa_array():
     rng = np.random.default_rng(4)
     for rows in (0, 1, 7, 8, 9, 1000, 20001):
         values = rng.normal(size=2 * rows)
-        values[rng.random(2 * rows) < 0.1] = rng.choice([np.nan, np.inf, -np.inf, -0.0])
+        odd = rng.random(2 * rows) < 0.1
+        values[odd] = rng.choice([np.nan, np.inf, -np.inf, -0.0], size=int(odd.sum()))
+        assert rows < 1000 or np.isnan(values[:rows]).any()  # NaN is a value, not a null: it must be there
         for column in (values[:rows], values[::2]):  # contiguous and strided
             flags = column > 0.0
             ours = pa.table(
-                {"run_id": st._repeated("run-é", rows), "x": st._float_array(column), "f": st._bool_array(flags)}
+                {"run_id": st.run_id_array("run-é", rows), "x": st._float_array(column), "f": st._bool_array(flags)}
             )
             theirs = pa.table(
                 {
@@ -494,3 +502,21 @@ def test_timeseries_columns_are_the_bytes_of_pa_array():
             assert _parquet(ours, st.TIMESERIES_WRITE) == _parquet(theirs, st.TIMESERIES_WRITE), rows
     with pytest.raises(ValueError, match="2-dimensional"):
         st._float_array(np.zeros((3, 2)))
+
+
+def test_a_time_beyond_pythons_datetime_is_not_indexed(tmp_path):
+    """A runs file edited outside esp with a created_utc past year 9999: its index entry is refused
+    (as pyarrow's own conversion to a datetime refuses it), not written as a number later reads choke on."""
+    st.write_run(tmp_path, lane_change_row("far", "none"), make_timeseries(5, 1))
+    path = tmp_path / "runs" / "far.parquet"
+    table = pq.read_table(path)
+    k = table.schema.get_field_index("created_utc")
+    field = table.schema.field(k)
+    table = table.set_column(k, field, pa.array([2**62], pa.int64()).view(field.type))
+    pq.write_table(table, path)
+    with pytest.raises((OverflowError, ValueError)):
+        table.column("created_utc")[0].as_py()  # the reference: no datetime for it
+    assert st.index_entry(tmp_path, "far") is None
+    assert st.index_entry(tmp_path, "a1") is None  # (no such run) and a whole run is indexed:
+    st.write_run(tmp_path, lane_change_row("near", "none"), make_timeseries(5, 2))
+    assert st.index_entry(tmp_path, "near")["values"]["created_utc"]["utc_us"] > 0

@@ -21,7 +21,6 @@ from types import MappingProxyType
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pyarrow as pa
 
 from .. import __version__, metrics, sensors, store
 from ..characteristics import single_track
@@ -463,7 +462,7 @@ def frame_of(columns: dict[str, np.ndarray], run: str) -> pd.DataFrame:
     import pandas as pd
 
     rows = len(columns["t"])
-    run_ids = pd.array(pa.array([run], type=pa.string()).take(np.zeros(rows, dtype=np.int64)), dtype="str")
+    run_ids = pd.array(store.run_id_array(run, rows), dtype="str")
     return pd.DataFrame({"run_id": run_ids, **columns}, copy=True)
 
 

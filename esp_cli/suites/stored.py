@@ -153,7 +153,7 @@ class Index:
         try:
             ids = {r for run_ids in wanted.values() for r in run_ids}
             found = store.indexed_rows(self.store_dir, {r: entries[r] for r in ids if r in entries})
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):  # an entry edited by hand: read the runs' files
             return {}
         out: dict[int, list[dict]] = {}
         for k, run_ids in wanted.items():
