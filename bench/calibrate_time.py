@@ -1,4 +1,4 @@
-"""Wall time of a full desired-value table (18 speeds x 151 angles) for one vehicle.
+"""Wall time of a full desired-value table (18 speeds x 76 angles from 0 to 720 deg, mirrored to 151) for one vehicle.
 
 Median of several runs after a warm-up (one-off compilation excluded), on all cores and,
 as the in-run baseline, on one worker. Run: ``python bench/calibrate_time.py [--runs N]``.
@@ -43,7 +43,10 @@ def main() -> None:
     all_cores, walls = timed(None)
     one, _ = timed(1)
     cells = speeds.size * grid.size
-    print(f"machine: {platform.machine()} {os.cpu_count()} cores, python {platform.python_version()}")
+    print(
+        f"machine: {platform.machine()} {os.cpu_count()} cores, python {platform.python_version()}, "
+        f"load average {os.getloadavg()[0]:.1f}"
+    )
     print(f"warm-up (compile or cache load): {warm:.2f} s")
     print(f"table {speeds.size} speeds x {grid.size} angles (mirrored to {2 * grid.size - 1}), {args.runs} runs")
     print(f"all cores: median {all_cores:.2f} s (runs {', '.join(f'{w:.2f}' for w in walls)})  [target <= 10 s]")

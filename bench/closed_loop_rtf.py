@@ -33,7 +33,10 @@ def main() -> None:
     vehicle_file = resolve_vehicle("bmw_530i_e60")
     vehicle, plant = load_vehicle(vehicle_file)
     maneuver = suites.load_maneuver(bundled_dir("maneuvers") / "iso3888_1_100kmh.yaml")
-    print(f"machine: {platform.machine()} {os.cpu_count()} cores, python {platform.python_version()}")
+    print(
+        f"machine: {platform.machine()} {os.cpu_count()} cores, python {platform.python_version()}, "
+        f"load average {os.getloadavg()[0]:.1f}"
+    )
     baseline = None
     cases = [("none", None)] + [(v, sig) for v in ("direct", "duisburg", "improved", "redesigned")
                                 for sig in ("ideal", "estimated")]  # fmt: skip

@@ -187,7 +187,8 @@ def main() -> None:
     print(
         f"machine: {platform.machine()} {platform.processor() or ''} {os.cpu_count()} cores, "
         f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-        f"commonroad-vehicle-models {importlib.metadata.version('commonroad-vehicle-models')}"
+        f"commonroad-vehicle-models {importlib.metadata.version('commonroad-vehicle-models')}, "
+        f"load average {os.getloadavg()[0]:.1f}"
     )
     print(
         f"maneuver: {SPEED:.0f} m/s, {DURATION:.0f} s open loop; road-wheel angle {math.degrees(AMPLITUDE):.0f} deg "

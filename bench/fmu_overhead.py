@@ -80,7 +80,10 @@ def main() -> None:
     vehicle_file = resolve_vehicle("bmw_530i_e60")
     vehicle, plant = load_vehicle(vehicle_file)
     maneuver = suites.load_maneuver(bundled_dir("maneuvers") / "iso3888_1_100kmh.yaml")
-    print(f"machine: {platform.machine()} {os.cpu_count()} cores, python {platform.python_version()}")
+    print(
+        f"machine: {platform.machine()} {os.cpu_count()} cores, python {platform.python_version()}, "
+        f"load average {os.getloadavg()[0]:.1f}"
+    )
     folder = Path(tempfile.mkdtemp(prefix="fmu_bench_"))
     t0 = time.perf_counter()
     plant_fmu = export_plant(str(vehicle_file), folder / "plant.fmu")[0]

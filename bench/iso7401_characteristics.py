@@ -130,7 +130,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as store:
         bundled = bundled_maneuver(store)
     iso = iso_conditions()
-    print(f"machine: {platform.machine()} {os.cpu_count()} cores, python {platform.python_version()}")
+    print(
+        f"machine: {platform.machine()} {os.cpu_count()} cores, python {platform.python_version()}, "
+        f"load average {os.getloadavg()[0]:.1f}"
+    )
     print("ISO 7401 step steer, 80 km/h, a 0.15 s SWA ramp; times from t50 (50 % SWA)\n")
     _print("1. bundled maneuver (esp run step_steer_iso7401): SWA from the linear model's gain", bundled)
     _print("2. ISO conditions: speed settled 20 s before the step, SWA trimmed to a_y,ss = 4.00 m/s^2", iso)

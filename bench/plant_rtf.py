@@ -74,7 +74,7 @@ def main() -> None:
     base_med, _, _ = _median_wall(baseline, args.runs)
     print(
         f"machine: {platform.machine()} {platform.processor() or ''} {os.cpu_count()} cores, "
-        f"python {platform.python_version()}, numpy {np.__version__}"
+        f"python {platform.python_version()}, numpy {np.__version__}, load average {os.getloadavg()[0]:.1f}"
     )
     print(f"warm-up (compile or cache load): {warm:.2f} s")
     print(

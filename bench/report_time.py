@@ -43,7 +43,10 @@ def main() -> None:
     parallel = _walls(work, args.reps, None)
     serial = _walls(work, args.reps, 1)
     size = sum(p.stat().st_size for p in (work / "report-None-0").rglob("*") if p.is_file())
-    print(f"machine: {platform.machine()} {os.cpu_count()} cores, python {platform.python_version()}")
+    print(
+        f"machine: {platform.machine()} {os.cpu_count()} cores, python {platform.python_version()}, "
+        f"load average {os.getloadavg()[0]:.1f}"
+    )
     print(f"store: {n_runs} runs, simulated in {built:.1f} s; report folder {size / 1e6:.1f} MB")
     print(
         f"report of {n_runs} runs, all cores: median {statistics.median(parallel):.1f} s "

@@ -1,7 +1,7 @@
 """Suite throughput: runs per second of a 100-run suite on 1 and on N worker processes.
 
 The suite is the ISO 3888-1 lane change on the BMW over 5 road frictions x 5 entry speeds
-x 4 variants (none, direct, duisburg, redesigned): 100 closed-loop runs of about 13 s
+x 4 variants (none, direct, duisburg, redesigned): 100 closed-loop runs of 13.5-21 s
 simulated each, written to a fresh store every time. A timing is the whole ``esp run``
 path in this process (plan, start of the workers, simulation, metrics, Parquet writes),
 after one warm-up run that loads the compiled step loop; 1-core and N-core timings
@@ -117,7 +117,10 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 2)
     args = parser.parse_args()
-    print(f"machine: {platform.machine()} {os.cpu_count()} cores, python {platform.python_version()}")
+    print(
+        f"machine: {platform.machine()} {os.cpu_count()} cores, python {platform.python_version()}, "
+        f"load average {os.getloadavg()[0]:.1f}"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         suite = folder / "suite.yaml"
