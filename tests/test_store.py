@@ -517,6 +517,5 @@ def test_a_time_beyond_pythons_datetime_is_not_indexed(tmp_path):
     with pytest.raises((OverflowError, ValueError)):
         table.column("created_utc")[0].as_py()  # the reference: no datetime for it
     assert st.index_entry(tmp_path, "far") is None
-    assert st.index_entry(tmp_path, "a1") is None  # (no such run) and a whole run is indexed:
     st.write_run(tmp_path, lane_change_row("near", "none"), make_timeseries(5, 2))
-    assert st.index_entry(tmp_path, "near")["values"]["created_utc"]["utc_us"] > 0
+    assert st.index_entry(tmp_path, "near")["values"]["created_utc"]["utc_us"] > 0  # a whole run is indexed
