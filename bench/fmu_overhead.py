@@ -121,7 +121,7 @@ def main() -> None:
         per = {k: v / n * 1e6 for k, v in times.items()}
         stepped_s, fmi_s = times["Python-stepped"], times["FMI"]
         print(
-            f"{variant:<10} {signals:<9} build {build:.2f} s"
+            f"{variant:<10} {signals:<9} build {build:.2f} s, {esp_fmu.stat().st_size / 1e3:.0f} kB"
             f" | in-process {base * 1e3:.1f} ms ({per['in-process']:.1f} us/step)"
             f" | Python-stepped {stepped_s:.2f} s ({per['Python-stepped']:.0f} us/step, {stepped_s / base:.0f}x)"
             f" | FMI {fmi_s:.2f} s ({per['FMI']:.0f} us/step, {fmi_s / base:.0f}x;"
