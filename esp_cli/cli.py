@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import atexit
+import gc
 import math
 import os
 import shutil
@@ -23,6 +25,12 @@ HELP = (
 app = typer.Typer(
     add_completion=False, no_args_is_help=True, help=HELP, pretty_exceptions_enable=False, rich_markup_mode=None
 )
+# At exit Python's finalisation runs full garbage collections over every object still alive
+# (about 150 000 after a one-run `esp run`, with numba and pyarrow loaded): 0.17-0.19 s of its
+# 1.3 s, measured. The process is ending; frozen objects are left out of those collections (the
+# handler runs after every handler registered later, so theirs still see a live interpreter;
+# files are closed by then: every store write is closed and renamed before its call returns).
+atexit.register(gc.freeze)
 
 
 def _fail(exc: InputError | OSError) -> None:
