@@ -62,6 +62,26 @@ def main(
     ] = False,
 ) -> None:
     """Options common to every command (the help text is HELP)."""
+    _check_arguments_are_text(sys.argv[1:])
+
+
+def _check_arguments_are_text(arguments: list[str]) -> None:
+    """Refuse an argument that is not UTF-8: a file name of other bytes (Linux allows any; Python
+    hands them on as surrogate escapes) that pyarrow cannot open and the store's UTF-8 columns
+    cannot hold (a traceback at the first write or read, before this check)."""
+    for argument in arguments:
+        try:
+            argument.encode("utf-8")
+        except UnicodeEncodeError:
+            shown = argument.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+            _fail(
+                InputError(
+                    shown,
+                    None,
+                    "is not UTF-8 text (a file name in another encoding?): pyarrow and the results store take "
+                    "UTF-8 names only; rename the file or folder",
+                )
+            )
 
 
 def _vehicle_summary(path: Path) -> str:

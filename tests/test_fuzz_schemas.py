@@ -821,6 +821,14 @@ BAD_FILES = {
     ),
     # fixed: an unknown key with a newline broke the message over two lines
     "newline_key": (SIS, "speed: 80 km/h", 'speed: 80 km/h\n"a\\nb": 1', repr("a\nb"), "unknown key"),
+    # fixed: a "\ud800" escape (half a surrogate pair) gave a UnicodeEncodeError traceback at the first write
+    "lone_surrogate": (
+        SIS,
+        "name: Slowly increasing steer (FMVSS 126), 80 km/h",
+        'name: "SIS \\ud800"',
+        None,
+        "line 4, column 7: the escape \\ud800 is half",
+    ),
     # fixed: ValueError 'embedded null byte' from the tyre file name; a missing file named no field
     "tyre_file_nul": (BMW, TIR, '"a\\0b",', "tyres.front.file", "tyre property file"),
     "tyre_file_missing": (BMW, TIR, "tyres/none.tir,", "tyres.front.file", "no tyre property file"),
@@ -892,6 +900,24 @@ def test_subprocess_check_reports_every_bad_file_without_traceback(workspace):
     assert list(dict.fromkeys(files)) == [str(p) for p in paths], result.stderr
     for path in paths:
         assert parse_errors("".join(f"{line}\n" for line in lines if line.startswith(f"error: {path}: ")), path)
+
+
+def test_a_file_name_that_is_not_utf8_is_refused_by_name(tmp_path):
+    """A real process: Linux file names may be any bytes; pyarrow and the store's text columns take
+    UTF-8 only (a UnicodeEncodeError traceback at the run's first write, before the check)."""
+    vehicle = tmp_path / os.fsdecode(b"car\xff.yaml")
+    shutil.copy(VEHICLES / "bmw_530i_e60.yaml", vehicle)
+    shutil.copytree(VEHICLES / "tyres", tmp_path / "tyres")
+    for args, shown in (
+        (["run", "step_steer_iso7401", "--vehicle", str(vehicle), "--store", str(tmp_path / "store")], "car\\xff.yaml"),
+        (["run", "step_steer_iso7401", "--store", str(tmp_path / os.fsdecode(b"store\xfe"))], "store\\xfe"),
+    ):
+        result = subprocess.run([sys.executable, "-m", "esp_cli", *args], capture_output=True, timeout=120)
+        stderr = result.stderr.decode("utf-8")
+        assert result.returncode == 2, stderr
+        assert "Traceback" not in stderr
+        assert re.search(rf"^error: \S*{re.escape(shown)}: is not UTF-8 text", stderr, re.M), stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([vehicle.name, "tyres"])  # no store made
 
 
 # --------------------------------------------------------------------------- bugs found here, fixed

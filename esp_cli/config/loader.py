@@ -12,6 +12,7 @@ from pydantic import BaseModel, ValidationError
 from ..errors import InputError
 
 M = TypeVar("M", bound=BaseModel)
+_SURROGATE = re.compile("[\ud800-\udfff]")
 
 
 class _Checks:
@@ -21,7 +22,7 @@ class _Checks:
 
     def construct_object(self, node, deep=False):
         try:
-            return super().construct_object(node, deep=deep)
+            value = super().construct_object(node, deep=deep)
         except yaml.YAMLError:
             raise
         except RecursionError:
@@ -30,11 +31,22 @@ class _Checks:
             text = "not a valid value" if isinstance(exc, KeyError) else str(exc)
             if "integer string conversion" in text:
                 text = "an integer with too many digits"
-            value = node.value if isinstance(node.value, str) else ""
-            shown = f" {value[:40]!r}{'...' if len(value) > 40 else ''}" if value else ""
+            raw = node.value if isinstance(node.value, str) else ""
+            shown = f" {raw[:40]!r}{'...' if len(raw) > 40 else ''}" if raw else ""
             raise yaml.constructor.ConstructorError(
                 None, None, f"cannot read {node.tag.rsplit(':', 1)[-1]}{shown}: {text}", node.start_mark
             ) from None
+        if isinstance(value, str) and (surrogate := _SURROGATE.search(value)):
+            # an escape such as "\ud800" in a double-quoted string: no character, and no UTF-8 for the
+            # store, the terminal or the report to write (each raised UnicodeEncodeError at its first write)
+            raise yaml.constructor.ConstructorError(
+                None,
+                None,
+                f"the escape \\u{ord(surrogate.group()):04x} is half of a UTF-16 surrogate pair, not a character "
+                "(write the character itself, or \\U and its eight hex digits)",
+                node.start_mark,
+            )
+        return value
 
     def construct_mapping(self, node, deep=False):
         if isinstance(node, yaml.MappingNode):
