@@ -12,24 +12,42 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from typer.core import TyperGroup
 
 from .constants import G
-from .errors import InputError
+from .errors import InputError, require_text_path
 
 HELP = (
     "esp: a stand-alone Electronic Stability Program for vehicle simulation, its vehicle plant and the "
     "standard maneuvers that judge it. Start with 'esp list', 'esp run' and 'esp report results'."
 )
+
+
+class _Commands(TyperGroup):
+    """The command group, refusing an argument that is not UTF-8 before any command runs."""
+
+    def parse_args(self, ctx, args: list[str]) -> list[str]:
+        rest = super().parse_args(ctx, args)  # first: `esp --help` and `--version` answer as ever
+        _check_arguments_are_text(args)  # the arguments given, not sys.argv (app([...]) in a script)
+        return rest
+
+
 # Plain help (no rich panels): options with their metavars fit 80 columns, and brackets such as
 # "[dask]" are not eaten as markup.
 app = typer.Typer(
-    add_completion=False, no_args_is_help=True, help=HELP, pretty_exceptions_enable=False, rich_markup_mode=None
+    add_completion=False,
+    no_args_is_help=True,
+    help=HELP,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+    cls=_Commands,
 )
 # At exit Python's finalisation runs full garbage collections over every object still alive
 # (about 150 000 after a one-run `esp run`, with numba and pyarrow loaded): 0.17-0.19 s of its
 # 1.3 s, measured. The process is ending; frozen objects are left out of those collections (the
-# handler runs after every handler registered later, so theirs still see a live interpreter;
-# files are closed by then: every store write is closed and renamed before its call returns).
+# handler runs after every handler registered later, so theirs still see a live interpreter).
+# So nothing may rely on the collector at exit: an unclosed file held in a reference cycle would
+# lose its buffer; every store and report write is closed (and renamed) before its call returns.
 atexit.register(gc.freeze)
 
 
@@ -62,26 +80,16 @@ def main(
     ] = False,
 ) -> None:
     """Options common to every command (the help text is HELP)."""
-    _check_arguments_are_text(sys.argv[1:])
 
 
 def _check_arguments_are_text(arguments: list[str]) -> None:
-    """Refuse an argument that is not UTF-8: a file name of other bytes (Linux allows any; Python
-    hands them on as surrogate escapes) that pyarrow cannot open and the store's UTF-8 columns
-    cannot hold (a traceback at the first write or read, before this check)."""
-    for argument in arguments:
-        try:
-            argument.encode("utf-8")
-        except UnicodeEncodeError:
-            shown = argument.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
-            _fail(
-                InputError(
-                    shown,
-                    None,
-                    "is not UTF-8 text (a file name in another encoding?): pyarrow and the results store take "
-                    "UTF-8 names only; rename the file or folder",
-                )
-            )
+    """Refuse an argument that is not UTF-8 (a file name of other bytes, which Python hands on as
+    surrogate escapes): before, a traceback at a run's first write or a report's first read."""
+    try:
+        for argument in arguments:
+            require_text_path(argument)
+    except InputError as exc:
+        _fail(exc)
 
 
 def _vehicle_summary(path: Path) -> str:

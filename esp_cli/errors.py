@@ -27,3 +27,27 @@ class InputError(Exception):
         for field, reason in ((self.field, self.reason), *self.more):
             lines.append(f"{where}: {field}: {reason}" if field else f"{where}: {reason}")
         return "\n".join(lines)
+
+
+def printable(path: Path | str) -> str:
+    """``path`` as text every stream can write: a byte of a name that is not UTF-8 (which Python keeps
+    as a surrogate escape) shown as ``\\xNN``."""
+    text = str(path)
+    try:
+        return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+    except UnicodeEncodeError:  # a surrogate that is no escaped byte
+        return text.encode("utf-8", "backslashreplace").decode("utf-8")
+
+
+def require_text_path(path: Path | str, field: str | None = None) -> None:
+    """Refuse a path that is not UTF-8 text (a Linux name may be any bytes): pyarrow cannot open it
+    and the store's text columns cannot hold it, so it would fail at a run's first write."""
+    try:
+        str(path).encode("utf-8")
+    except UnicodeEncodeError:
+        raise InputError(
+            printable(path),
+            field,
+            "is not UTF-8 text (a file or folder name in another encoding?): pyarrow and the results store "
+            "take UTF-8 names only; rename it",
+        ) from None

@@ -135,7 +135,7 @@ import numpy as np
 import pyarrow as pa
 
 from esp_cli import __version__
-from esp_cli.errors import InputError
+from esp_cli.errors import InputError, printable
 from esp_cli.kpi import LABELS
 
 if TYPE_CHECKING:  # pandas, pyarrow.parquet and .dataset load in the functions that use them (start-up)
@@ -1098,6 +1098,10 @@ def _stray_reason(path: Path, kind: str) -> str | None:
     since esp recorded it; an older runs file is recognised by one row with the required columns,
     an older timeseries file by its ``run_id`` and ``t`` columns. Raises OSError / ArrowException
     when the file does not read."""
+    try:
+        path.name.encode("utf-8")
+    except UnicodeEncodeError:  # a byte Python keeps as a surrogate escape: pyarrow cannot open the file
+        return "its name is not UTF-8 text (pyarrow opens UTF-8 names only)"
     st = path.stat()
     schema, rows = _file_info(str(path), st.st_mtime_ns, st.st_size)
     marker = (schema.metadata or {}).get(STORE_KEY)
@@ -1129,7 +1133,8 @@ def _run_files(store: Path, files: list[Path], warn: bool) -> list[Path]:
             kept.append(path)
         elif warn:
             warnings.warn(
-                f"{path}: not a run of this store, ignored: {reason} (esp store check {store} --repair moves it out)",
+                f"{printable(path)}: not a run of this store, ignored: {reason} "
+                f"(esp store check {store} --repair moves it out)",
                 StoreWarning,
                 stacklevel=3,
             )
@@ -1702,7 +1707,7 @@ class Damage:
         """One line for a person: run id, maneuver / vehicle / variant, the file and the problem."""
         who = self.run_id or "-"
         what = " / ".join(str(v) for v in (self.maneuver, self.vehicle, self.variant) if v is not None)
-        return f"{who}  {what + '  ' if what else ''}{self.kind}: {self.path}: {self.problem}"
+        return f"{who}  {what + '  ' if what else ''}{self.kind}: {printable(self.path)}: {self.problem}"
 
 
 _ROW_KEYS = ("run_id", "maneuver", "vehicle", "variant", "timeseries_bytes", "timeseries_sha256")
@@ -1813,7 +1818,7 @@ def repair(store: Path | str, damage: Iterable[Damage] | None = None) -> list[st
                     target = target.with_name(f"{d.path.stem}.{k}{d.path.suffix}")
                     k += 1
                 os.replace(d.path, target)
-                done.append(f"moved {d.path} to {target} (not a file of this store)")
+                done.append(f"moved {printable(d.path)} to {printable(target)} (not a file of this store)")
     return done
 
 

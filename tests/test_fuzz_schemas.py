@@ -829,6 +829,13 @@ BAD_FILES = {
         None,
         "line 4, column 7: the escape \\ud800 is half",
     ),
+    "surrogate_pair": (
+        SIS,
+        "name: Slowly increasing steer (FMVSS 126), 80 km/h",
+        'name: "SIS \\ud83d\\ude00"',
+        None,
+        "the escapes \\ud83d\\ude00 are a UTF-16 surrogate pair, which YAML does not join: write \\U0001f600",
+    ),
     # fixed: ValueError 'embedded null byte' from the tyre file name; a missing file named no field
     "tyre_file_nul": (BMW, TIR, '"a\\0b",', "tyres.front.file", "tyre property file"),
     "tyre_file_missing": (BMW, TIR, "tyres/none.tir,", "tyres.front.file", "no tyre property file"),
@@ -918,6 +925,25 @@ def test_a_file_name_that_is_not_utf8_is_refused_by_name(tmp_path):
         assert "Traceback" not in stderr
         assert re.search(rf"^error: \S*{re.escape(shown)}: is not UTF-8 text", stderr, re.M), stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([vehicle.name, "tyres"])  # no store made
+    # ASCII arguments in a folder whose name is not UTF-8: the resolved paths are refused
+    folder = tmp_path / os.fsdecode(b"cars\xfd")
+    folder.mkdir()
+    shutil.copy(VEHICLES / "bmw_530i_e60.yaml", folder / "car.yaml")
+    shutil.copytree(VEHICLES / "tyres", folder / "tyres")
+    command = [sys.executable, "-m", "esp_cli", "run", "step_steer_iso7401", "--vehicle", "car.yaml", "--store", "st"]
+    result = subprocess.run(command, capture_output=True, timeout=120, cwd=folder)
+    stderr = result.stderr.decode("utf-8")
+    assert result.returncode == 2 and "Traceback" not in stderr, stderr
+    assert re.search(r"^error: \S*cars\\xfd/car\.yaml: is not UTF-8 text", stderr, re.M), stderr
+    assert sorted(p.name for p in folder.iterdir()) == ["car.yaml", "tyres"]
+
+
+def test_the_arguments_checked_are_the_ones_parsed(monkeypatch):
+    """app([...]) from a script checks its own arguments, not the script's sys.argv."""
+    monkeypatch.setattr(sys, "argv", ["script", os.fsdecode(b"own\xff")])
+    assert CliRunner().invoke(app, ["list", "variants"]).exit_code == 0
+    result = CliRunner().invoke(app, ["check", os.fsdecode(b"car\xff.yaml")])
+    assert result.exit_code == 2 and "car\\xff.yaml: is not UTF-8 text" in result.stderr, result.stderr
 
 
 # --------------------------------------------------------------------------- bugs found here, fixed

@@ -183,6 +183,25 @@ def test_a_stray_parquet_file_in_runs_is_ignored_with_a_warning(four):
     assert set(st.read_timeseries(four)["run_id"]) == {"r1", "r2", "r3", "r4"}
 
 
+def test_a_file_whose_name_is_not_utf8_is_a_stray_named_printably(four):
+    """Linux names may be any bytes; pyarrow cannot open such a file (a UnicodeEncodeError traceback
+    in read_runs, verify and the report, before): a stray, its name shown with \\xNN."""
+    for folder, name in (("runs", b"r9\xff.parquet"), ("timeseries", b"t\xfe.parquet")):
+        shutil.copyfile(four / "runs" / "r1.parquet", four / folder / os.fsdecode(name))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert sorted(st.read_runs(four)["run_id"]) == ["r1", "r2", "r3", "r4"]
+    assert any("r9\\xff.parquet" in str(w.message) for w in caught)
+    assert set(st.read_timeseries(four)["run_id"]) == {"r1", "r2", "r3", "r4"}
+    lines = sorted(d.line() for d in st.verify(four))
+    assert len(lines) == 2 and all("stray" in line and "not UTF-8" in line for line in lines), lines
+    assert "r9\\xff.parquet" in lines[0] + lines[1] and "t\\xfe.parquet" in lines[0] + lines[1]
+    for line in lines:
+        line.encode("utf-8")  # a terminal can print it
+    assert len(st.repair(four)) == 2 and st.verify(four) == []
+    assert (four / "stray" / "runs" / os.fsdecode(b"r9\xff.parquet")).is_file()  # moved, not deleted
+
+
 def test_only_stray_files_is_no_runs(tmp_path):
     (tmp_path / "runs").mkdir()
     pd.DataFrame({"a": [1, 2]}).to_parquet(tmp_path / "runs" / "x.parquet")

@@ -12,7 +12,18 @@ from pydantic import BaseModel, ValidationError
 from ..errors import InputError
 
 M = TypeVar("M", bound=BaseModel)
-_SURROGATE = re.compile("[\ud800-\udfff]")
+_SURROGATE = re.compile("[\ud800-\udbff][\udc00-\udfff]|[\ud800-\udfff]")  # a pair first
+
+
+def _surrogate_problem(found: str) -> str:
+    escapes = "".join(f"\\u{ord(c):04x}" for c in found)
+    if len(found) == 2:  # JSON's way to write a character beyond U+FFFF; YAML does not join the two
+        code = 0x10000 + ((ord(found[0]) - 0xD800) << 10) + (ord(found[1]) - 0xDC00)
+        return f"the escapes {escapes} are a UTF-16 surrogate pair, which YAML does not join: write \\U{code:08x}"
+    return (
+        f"the escape {escapes} is half of a UTF-16 surrogate pair, not a character "
+        "(write the character itself, or \\U and its eight hex digits)"
+    )
 
 
 class _Checks:
@@ -39,13 +50,7 @@ class _Checks:
         if isinstance(value, str) and (surrogate := _SURROGATE.search(value)):
             # an escape such as "\ud800" in a double-quoted string: no character, and no UTF-8 for the
             # store, the terminal or the report to write (each raised UnicodeEncodeError at its first write)
-            raise yaml.constructor.ConstructorError(
-                None,
-                None,
-                f"the escape \\u{ord(surrogate.group()):04x} is half of a UTF-16 surrogate pair, not a character "
-                "(write the character itself, or \\U and its eight hex digits)",
-                node.start_mark,
-            )
+            raise yaml.constructor.ConstructorError(None, None, _surrogate_problem(surrogate.group()), node.start_mark)
         return value
 
     def construct_mapping(self, node, deep=False):

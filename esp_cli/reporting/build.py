@@ -47,7 +47,7 @@ import numpy as np
 import pandas as pd
 
 from .. import __version__, store
-from ..errors import InputError
+from ..errors import InputError, require_text_path
 from ..kpi import VARIANT_ORDER, false_activations, header, judges_false_activations, variant_rank
 from ..processes import die_with_parent
 from . import compare
@@ -613,6 +613,8 @@ def build_report(
 
     _COLOURS.update(VARIANT_COLOURS)
     store_dir, out_dir = Path(store_dir), Path(out_dir)
+    for folder in (store_dir, out_dir):  # the page names the store; pyarrow opens UTF-8 paths only
+        require_text_path(folder.resolve())
     if baseline is not None and baseline not in VARIANT_ORDER:
         raise InputError("--baseline", None, f"unknown variant {baseline!r}; known: {', '.join(VARIANT_ORDER)}")
     # rows that do not read (or are not their file's run) are left out here and listed in the note

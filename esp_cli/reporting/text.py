@@ -70,6 +70,8 @@ def open_for_writing(path: Path | str) -> BinaryIO:
 
 
 def write_text(path: Path | str, text: str, encoding: str = "utf-8") -> None:
-    """Write ``text`` to ``path`` like :meth:`Path.write_text`, never through a symbolic link."""
+    """Write ``text`` to ``path`` like :meth:`Path.write_text`, never through a symbolic link; encoded
+    first, so that text that does not encode leaves an earlier file whole, not emptied."""
+    data = text.encode(encoding)
     with open_for_writing(path) as fh:
-        fh.write(text.encode(encoding))
+        fh.write(data)

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import store
-from ..errors import InputError
+from ..errors import InputError, require_text_path
 from ..kpi import judges_false_activations
 from ..maneuvers import registry
 from .backends import Progress, run_all
@@ -159,6 +159,7 @@ def _absolute(spec: RunSpec, resolved: dict | None = None) -> RunSpec:
         key = str(path)
         if key not in resolved:
             resolved[key] = Path(path).resolve()
+            require_text_path(resolved[key])  # a folder's name that is not UTF-8 (the store's columns are)
         return resolved[key]
 
     maneuver_file = absolute(spec.maneuver_file) if spec.maneuver_file is not None else None
@@ -280,6 +281,7 @@ def run_specs(
     if store_dir.exists() and not store_dir.is_dir():
         raise InputError(store_dir, "--store", "exists and is not a folder")
     store_dir = store_dir.resolve()
+    require_text_path(store_dir, "--store")
     resolved: dict = {}  # each file resolved once, not once per specification
     specs = [_absolute(spec, resolved) for spec in specs]
 
