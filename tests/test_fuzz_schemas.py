@@ -808,6 +808,7 @@ BAD_FILES = {
     "int_too_long": (SIS, "speed: 80 km/h", "speed: " + "9" * 5000, None, "too many digits"),
     "nested_too_deep": (SIS, "speed: 80 km/h", "speed: " + "[" * 3000, None, "nested too deeply"),
     "bad_date": (SIS, "speed: 80 km/h", "speed: 2001-13-45", None, "month must be in 1..12"),
+    "bad_timestamp_tag": (SIS, "speed: 80 km/h", 'speed: !!timestamp "soon"', None, "'soon': not a date (2026-12-24)"),
     "bad_bool": (SIS, "speed: 80 km/h", "speed: !!bool maybe", None, "cannot read bool"),
     # fixed: PyYAML keeps the last of two equal keys silently
     "duplicate_key": (SIS, "speed: 80 km/h", "speed: 80 km/h\nspeed: 10 km/h", None, "duplicate key 'speed'"),

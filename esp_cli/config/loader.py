@@ -42,6 +42,8 @@ class _Checks:
             text = "not a valid value" if isinstance(exc, KeyError) else str(exc)
             if "integer string conversion" in text:
                 text = "an integer with too many digits"
+            elif node.tag == "tag:yaml.org,2002:timestamp" and isinstance(exc, AttributeError):
+                text = "not a date (2026-12-24) or a timestamp (2026-12-24 13:30:00)"  # PyYAML's regex found none
             raw = node.value if isinstance(node.value, str) else ""
             shown = f" {raw[:40]!r}{'...' if len(raw) > 40 else ''}" if raw else ""
             raise yaml.constructor.ConstructorError(
