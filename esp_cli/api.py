@@ -31,6 +31,7 @@ import pandas as pd
 
 from . import store as _store
 from .bundled import resolve_vehicle
+from .errors import require_text_path
 
 
 @dataclass(frozen=True)
@@ -101,6 +102,7 @@ def calibrate(
 
 def read_store(store: str | Path = "results") -> Results:
     """The runs rows of a results store (InputError when it is none or holds no runs)."""
+    require_text_path(Path(store).resolve())  # pyarrow opens UTF-8 paths only
     return Results(Path(store), _store.read_runs(store))
 
 

@@ -26,7 +26,7 @@ HELP = (
 class _Commands(TyperGroup):
     """The command group, refusing an argument that is not UTF-8 before any command runs."""
 
-    def parse_args(self, ctx, args: list[str]) -> list[str]:
+    def parse_args(self, ctx: typer.Context, args: list[str]) -> list[str]:
         rest = super().parse_args(ctx, args)  # first: `esp --help` and `--version` answer as ever
         _check_arguments_are_text(args)  # the arguments given, not sys.argv (app([...]) in a script)
         return rest

@@ -54,9 +54,10 @@ def register(app: typer.Typer) -> None:
         plant: Annotated[bool, typer.Option("--plant", help="Export the vehicle plant instead of the ESP.")] = False,
     ) -> None:
         from .cli import _fail
-        from .errors import InputError
+        from .errors import InputError, require_text_path
 
         try:
+            require_text_path(Path.cwd(), "the working folder")  # the FMU's build and validation resolve it
             if plant and (variant is not None or signals is not None):
                 option = "--variant" if variant is not None else "--signals"
                 reason = "a plant FMU has no ESP: leave it out, or export the ESP without --plant"

@@ -835,7 +835,7 @@ BAD_FILES = {
         "name: Slowly increasing steer (FMVSS 126), 80 km/h",
         'name: "SIS \\ud83d\\ude00"',
         None,
-        "the escapes \\ud83d\\ude00 are a UTF-16 surrogate pair, which YAML does not join: write \\U0001f600",
+        "the escapes \\ud83d\\ude00 are a UTF-16 surrogate pair, which PyYAML does not join: write \\U0001f600",
     ),
     # fixed: ValueError 'embedded null byte' from the tyre file name; a missing file named no field
     "tyre_file_nul": (BMW, TIR, '"a\\0b",', "tyres.front.file", "tyre property file"),
@@ -936,6 +936,11 @@ def test_a_file_name_that_is_not_utf8_is_refused_by_name(tmp_path):
     stderr = result.stderr.decode("utf-8")
     assert result.returncode == 2 and "Traceback" not in stderr, stderr
     assert re.search(r"^error: \S*cars\\xfd/car\.yaml: is not UTF-8 text", stderr, re.M), stderr
+    assert sorted(p.name for p in folder.iterdir()) == ["car.yaml", "tyres"]
+    command = [sys.executable, "-m", "esp_cli", "run", "step_steer_iso7401", "--store", "st"]  # bundled car
+    result = subprocess.run(command, capture_output=True, timeout=120, cwd=folder)
+    stderr = result.stderr.decode("utf-8")
+    assert result.returncode == 2 and re.search(r"cars\\xfd/st: --store: is not UTF-8 text", stderr), stderr
     assert sorted(p.name for p in folder.iterdir()) == ["car.yaml", "tyres"]
 
 

@@ -157,6 +157,25 @@ def report_cli(*args) -> object:
     return CliRunner().invoke(app, ["report", *map(str, args)])
 
 
+def test_text_that_does_not_encode_leaves_the_earlier_file_whole(tmp_path):
+    page = tmp_path / "index.html"
+    text.write_text(page, "earlier")
+    with pytest.raises(UnicodeEncodeError):
+        text.write_text(page, "x\ud800")
+    assert page.read_text() == "earlier"  # not emptied by an open before the encoding
+
+
+def test_a_store_or_report_folder_whose_name_is_not_utf8_is_refused_before_anything_is_read(tmp_path):
+    folder = tmp_path / os.fsdecode(b"runs\xff")
+    for store_dir, out_dir in ((folder / "store", tmp_path / "out"), (tmp_path / "store", folder / "out")):
+        with pytest.raises(InputError, match=r"runs\\xff.*is not UTF-8 text"):
+            build_report(store_dir, out_dir)
+    loop = tmp_path / "loop"
+    loop.symlink_to(loop)  # realpath, not resolve(): a loop is not the name check's error (resolve raises)
+    with pytest.raises(InputError, match="symbolic link"):
+        build_report(small_store(tmp_path / "st"), loop, explore=False)
+
+
 def test_a_linked_index_html_is_refused_and_its_target_unchanged(tmp_path):
     folder = small_store(tmp_path / "st")
     outside = tmp_path / "precious.html"

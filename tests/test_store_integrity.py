@@ -198,7 +198,10 @@ def test_a_file_whose_name_is_not_utf8_is_a_stray_named_printably(four):
     assert "r9\\xff.parquet" in lines[0] + lines[1] and "t\\xfe.parquet" in lines[0] + lines[1]
     for line in lines:
         line.encode("utf-8")  # a terminal can print it
-    assert len(st.repair(four)) == 2 and st.verify(four) == []
+    moved = st.repair(four)
+    assert len(moved) == 2 and all("\\xff" in line or "\\xfe" in line for line in moved), moved
+    "\n".join(moved).encode("utf-8")  # printable
+    assert st.verify(four) == []
     assert (four / "stray" / "runs" / os.fsdecode(b"r9\xff.parquet")).is_file()  # moved, not deleted
 
 

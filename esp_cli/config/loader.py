@@ -17,9 +17,9 @@ _SURROGATE = re.compile("[\ud800-\udbff][\udc00-\udfff]|[\ud800-\udfff]")  # a p
 
 def _surrogate_problem(found: str) -> str:
     escapes = "".join(f"\\u{ord(c):04x}" for c in found)
-    if len(found) == 2:  # JSON's way to write a character beyond U+FFFF; YAML does not join the two
+    if len(found) == 2:  # JSON's way to write a character beyond U+FFFF; PyYAML does not join the two
         code = 0x10000 + ((ord(found[0]) - 0xD800) << 10) + (ord(found[1]) - 0xDC00)
-        return f"the escapes {escapes} are a UTF-16 surrogate pair, which YAML does not join: write \\U{code:08x}"
+        return f"the escapes {escapes} are a UTF-16 surrogate pair, which PyYAML does not join: write \\U{code:08x}"
     return (
         f"the escape {escapes} is half of a UTF-16 surrogate pair, not a character "
         "(write the character itself, or \\U and its eight hex digits)"
