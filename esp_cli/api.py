@@ -23,6 +23,7 @@ thin layer over these functions.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -102,7 +103,7 @@ def calibrate(
 
 def read_store(store: str | Path = "results") -> Results:
     """The runs rows of a results store (InputError when it is none or holds no runs)."""
-    require_text_path(Path(store).resolve())  # pyarrow opens UTF-8 paths only
+    require_text_path(os.path.realpath(store))  # pyarrow opens UTF-8 paths only (realpath: no raise on a link loop)
     return Results(Path(store), _store.read_runs(store))
 
 

@@ -246,7 +246,7 @@ def calibrate(
     check_grid(speeds_kmh, swa_deg, mu)
     vehicle, plant = load_vehicle(vehicle_file)
     path = output_path(vehicle_file, vehicle, out)  # checked before the sweeps, not after
-    require_text_path(path.resolve(), "--out" if out is not None else None)  # pyarrow writes UTF-8 paths only
+    require_text_path(os.path.realpath(path), "--out" if out is not None else None)  # pyarrow: UTF-8 paths only
     if path.is_dir():
         raise InputError(path, "--out", "is a folder; give the table's file name")
     if path.suffix.lower() != ".parquet" or _is_input(path, input_files(vehicle_file, vehicle)):

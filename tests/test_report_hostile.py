@@ -23,6 +23,7 @@ import yaml
 from PIL import Image
 from typer.testing import CliRunner
 
+import esp_cli
 from esp_cli import metrics, store
 from esp_cli.cli import app
 from esp_cli.errors import InputError
@@ -174,6 +175,8 @@ def test_a_store_or_report_folder_whose_name_is_not_utf8_is_refused_before_anyth
     loop.symlink_to(loop)  # realpath, not resolve(): a loop is not the name check's error (resolve raises)
     with pytest.raises(InputError, match="symbolic link"):
         build_report(small_store(tmp_path / "st"), loop, explore=False)
+    with pytest.raises(InputError, match="not a results store"):  # the API's reader: no RuntimeError either
+        esp_cli.read_store(loop)
 
 
 def test_a_linked_index_html_is_refused_and_its_target_unchanged(tmp_path):

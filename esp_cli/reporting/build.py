@@ -613,8 +613,8 @@ def build_report(
 
     _COLOURS.update(VARIANT_COLOURS)
     store_dir, out_dir = Path(store_dir), Path(out_dir)
-    for folder in (store_dir, out_dir):  # pyarrow opens UTF-8 paths only; realpath: a link loop is not
-        require_text_path(os.path.realpath(folder))  # an error here (the write names it), resolve's is
+    for folder in (store_dir, out_dir):  # pyarrow opens UTF-8 paths only (realpath, not resolve, which
+        require_text_path(os.path.realpath(folder))  # raises on a link loop: the write names the link)
     if baseline is not None and baseline not in VARIANT_ORDER:
         raise InputError("--baseline", None, f"unknown variant {baseline!r}; known: {', '.join(VARIANT_ORDER)}")
     # rows that do not read (or are not their file's run) are left out here and listed in the note
