@@ -393,3 +393,20 @@ def test_a_stored_run_takes_its_series_new_verdict_and_keeps_its_timeseries(tmp_
     stored = store.read_runs(tmp_path, maneuver_type="sine_with_dwell")
     assert set(stored["series_verdict"]) == {"pass"}  # the skipped run's row too
     assert (kept.read_bytes(), kept.stat().st_mtime_ns) == before
+
+
+def test_a_parallel_report_writes_the_same_files_as_a_serial_one(tmp_path):
+    """Six maneuvers: six figures, so the figures and the interactive view's run files are spread over
+    two processes (the view's files beside the figures); one process gives the same bytes, file by file."""
+    rows = [row(f"r{k}-{v}", v, f"lane {k}") for k in range(6) for v in ("none", "direct")]
+    rows[3] = row("r1-direct", "direct", "lane 1", status="failed")  # no samples: "no data" in the view
+    folder = write(tmp_path / "st", rows)
+    outputs = {}
+    for jobs in (1, 2):
+        build_report(folder, tmp_path / f"out{jobs}", jobs=jobs)
+        out = tmp_path / f"out{jobs}"
+        outputs[jobs] = {p.relative_to(out): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}
+    assert len([p for p in outputs[2] if p.parts[0] == "figures"]) >= 6
+    scripts = {p.name for p in outputs[2] if p.parts[:2] == ("explore", "runs")}
+    assert scripts == {f"{r['run_id']}.js" for r in rows if r["status"] != "failed"}
+    assert outputs[1] == outputs[2]

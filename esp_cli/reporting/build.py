@@ -33,14 +33,16 @@ Hostile stores and folders (issue 19):
 
 from __future__ import annotations
 
+import functools
 import html
 import json
 import math
 import multiprocessing
 import os
 import shutil
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -153,8 +155,12 @@ def _task(name: str, kwargs: dict) -> str:
     return str(tasks[name](**kwargs))
 
 
-def _render(tasks: list[tuple[str, dict]], jobs: int, progress: PROGRESS | None) -> None:
-    """Render the figure tasks, in ``jobs`` forked processes when there are several."""
+@contextmanager
+def _rendering(tasks: list[tuple[str, dict]], jobs: int, progress: PROGRESS | None) -> Iterator[Callable]:
+    """Render the figure tasks, in ``jobs`` forked processes when there are several, while the body of
+    the ``with`` runs; it gets a ``map`` over the same processes (the built-in map where figures are
+    drawn here), for the interactive view's run files: over half of a report's time on a 641-run
+    store when drawn after the figures in this process. The figures are all drawn on leaving."""
     total = len(tasks)
     if progress:
         progress(0, total, "figures")
@@ -164,13 +170,21 @@ def _render(tasks: list[tuple[str, dict]], jobs: int, progress: PROGRESS | None)
             _task(name, kwargs)
             if progress:
                 progress(k, total, "figures")
+        yield map
         return
     context = multiprocessing.get_context("fork")
-    # the workers end with the report (kill -9 of it alone included), as a suite's do
+    # the workers end with the report (kill -9 of it alone included), as a suite's do; they are forked
+    # at the first submit, before the body allocates anything
     with ProcessPoolExecutor(
         max_workers=min(jobs, total), mp_context=context, initializer=die_with_parent, initargs=(os.getpid(),)
     ) as pool:
         futures = [pool.submit(_task, name, kwargs) for name, kwargs in tasks]
+        try:
+            yield functools.partial(pool.map, chunksize=16)  # behind the figures in the pool's queue
+        except BaseException:
+            for future in futures:
+                future.cancel()
+            raise
         for k, future in enumerate(as_completed(futures), 1):
             future.result()
             if progress:
@@ -683,22 +697,24 @@ def build_report(
         sections.append(_section(g, summary, images, note, out_dir, link))
         summary_rows.append(_summary_rows(summary, f"#{g.key}", with_group=True))
 
-    _render(tasks, jobs, progress)
     explore_link = ""
-    if explore and all_groups:
-        from .explore import write_explorer
+    with _rendering(tasks, jobs, progress) as run_map:  # the interactive view beside the figures
+        if explore and all_groups:
+            from .explore import write_explorer
 
-        if progress:
-            progress(0, 1, "time-series view")
-        ordered = pd.concat([g.runs for g in all_groups]).drop_duplicates("run_id")  # none: every case's
-        labels: dict[str, str] = {}
-        for g in all_groups:
-            for r in g.runs.itertuples():
-                labels.setdefault(r.run_id, _run_label(r, g))
-        colours = {r.run_id: _COLOURS.get(r.variant, "#888888") for r in ordered.itertuples()}
-        initial = [rid for g in all_groups[:1] for rid in _representative(g)[0]["run_id"]]
-        write_explorer(store_dir, ordered, out_dir, labels, colours, initial=initial, extras=explore_extras)
-        explore_link = ' · <a href="explore.html">interactive time-series view</a>'
+            if progress:
+                progress(0, 1, "time-series view")
+            ordered = pd.concat([g.runs for g in all_groups]).drop_duplicates("run_id")  # none: every case's
+            labels: dict[str, str] = {}
+            for g in all_groups:
+                for r in g.runs.itertuples():
+                    labels.setdefault(r.run_id, _run_label(r, g))
+            colours = {r.run_id: _COLOURS.get(r.variant, "#888888") for r in ordered.itertuples()}
+            initial = [rid for g in all_groups[:1] for rid in _representative(g)[0]["run_id"]]
+            write_explorer(
+                store_dir, ordered, out_dir, labels, colours, initial=initial, extras=explore_extras, run_map=run_map
+            )
+            explore_link = ' · <a href="explore.html">interactive time-series view</a>'
     for name, body in pages.items():
         write_text(out_dir / name, body)
     store_text = os.path.relpath(store_dir.resolve(), out_dir.resolve())  # never a machine's absolute path

@@ -38,7 +38,7 @@ from __future__ import annotations
 import json
 import math
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from urllib.parse import quote
@@ -207,6 +207,17 @@ def run_script(run_id: str, frame: pd.DataFrame, rate_hz: float, extras: bool = 
     return f'window.espRun({_script_json(run_id)},{{"t":{t_json},"signals":{{{body}}}}});\n'
 
 
+def write_run_script(store_dir: str, run_id: str, path: str, rate_hz: float, extras: bool) -> list[str] | None:
+    """Write one run's script to ``path`` (its extra columns returned), or nothing and None when the
+    run has no readable timeseries: :func:`write_explorer`'s work per run, which a report spreads
+    over its figure processes."""
+    frame = _read(Path(store_dir), run_id)
+    if frame is None:
+        return None
+    write_text(path, run_script(run_id, frame, rate_hz, extras), encoding="ascii")
+    return extra_columns(frame) if extras else []
+
+
 def _read(store_dir: Path, run_id: str) -> pd.DataFrame | None:
     """The run's timeseries, or None when the store has none for it, an unreadable one, or one
     holding another run's samples (its run_id column differs)."""
@@ -240,6 +251,7 @@ def write_explorer(
     rate_hz: float = 50.0,
     initial: Sequence[str] | None = None,
     extras: bool = True,
+    run_map: Callable = map,
 ) -> Path:
     """Write out_dir/explore.html and out_dir/explore/...; return the page's path.
 
@@ -249,7 +261,8 @@ def write_explorer(
     shown for each run (a missing label falls back to maneuver — vehicle — variant, a missing or
     malformed colour to grey). ``initial`` are the run ids ticked on opening (default: the first
     INITIAL_RUNS with data). A run without a readable, non-empty timeseries is listed as "no data".
-    Run files in ``explore/runs/`` of runs no longer listed are removed.
+    Run files in ``explore/runs/`` of runs no longer listed are removed. ``run_map(function, *iterables)``
+    maps :func:`write_run_script` over the runs in order (a process pool's map spreads them).
     """
     if rate_hz <= 0:
         raise ValueError(f"rate_hz must be positive, not {rate_hz}")
@@ -261,16 +274,22 @@ def write_explorer(
     entries: list[dict] = []
     extra_names: dict[str, None] = {}  # ordered set: first seen first
     written: set[str] = set()
-    for row in runs.drop_duplicates("run_id").to_dict("records"):
-        run_id = str(row["run_id"])
-        frame = _read(store_dir, run_id)
+    rows = runs.drop_duplicates("run_id").to_dict("records")
+    ids = [str(row["run_id"]) for row in rows]
+    found = run_map(
+        write_run_script,
+        [str(store_dir)] * len(ids),
+        ids,
+        [str(run_folder / f"{run_id}.js") for run_id in ids],
+        [rate_hz] * len(ids),
+        [extras] * len(ids),
+    )
+    for row, run_id, extra in zip(rows, ids, found, strict=True):
         file = None
-        if frame is not None:
-            write_text(run_folder / f"{run_id}.js", run_script(run_id, frame, rate_hz, extras), encoding="ascii")
+        if extra is not None:
             written.add(f"{run_id}.js")
             file = f"{ASSETS}/runs/{quote(run_id)}.js"
-            if extras:
-                extra_names.update(dict.fromkeys(extra_columns(frame)))
+            extra_names.update(dict.fromkeys(extra))
         entries.append(
             {
                 "id": run_id,
