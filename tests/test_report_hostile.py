@@ -27,7 +27,7 @@ import esp_cli
 from esp_cli import metrics, store
 from esp_cli.cli import app
 from esp_cli.errors import InputError
-from esp_cli.reporting import text
+from esp_cli.reporting import explore, text
 from esp_cli.reporting.build import build_report, damaged_runs
 
 T0 = datetime(2026, 1, 1, tzinfo=UTC)
@@ -395,18 +395,37 @@ def test_a_stored_run_takes_its_series_new_verdict_and_keeps_its_timeseries(tmp_
     assert (kept.read_bytes(), kept.stat().st_mtime_ns) == before
 
 
-def test_a_parallel_report_writes_the_same_files_as_a_serial_one(tmp_path):
+def test_a_parallel_report_writes_the_same_files_as_a_serial_one(tmp_path, monkeypatch):
     """Six maneuvers: six figures, so the figures and the interactive view's run files are spread over
-    two processes (the view's files beside the figures); one process gives the same bytes, file by file."""
+    two processes (the view's files behind the figures); one process gives the same bytes, file by
+    file, with each run's own extra signals (their first-seen order sets the view's extra panels)."""
     rows = [row(f"r{k}-{v}", v, f"lane {k}") for k in range(6) for v in ("none", "direct")]
     rows[3] = row("r1-direct", "direct", "lane 1", status="failed")  # no samples: "no data" in the view
-    folder = write(tmp_path / "st", rows)
-    outputs = {}
+    folder = tmp_path / "st"
+    for k, r in enumerate(rows):
+        frame = trace(k) if r["status"] != "failed" else trace(k).iloc[:0]
+        frame = frame.assign(**{f"extra_{(k * 7) % 5}": 0.5 * k, f"zz_{k % 3}": 1.0})
+        store.write_run(folder, dict(r, created_utc=T0 + timedelta(seconds=k)), frame)
+    pids = tmp_path / "pids"
+    original = explore.run_script
+
+    def spy(*args, **kwargs):  # which process wrote a run's file (forked workers inherit the spy)
+        with open(pids, "a") as fh:
+            fh.write(f"{os.getpid()}\n")
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(explore, "run_script", spy)
+    outputs, writers = {}, {}
     for jobs in (1, 2):
-        build_report(folder, tmp_path / f"out{jobs}", jobs=jobs)
+        pids.unlink(missing_ok=True)
         out = tmp_path / f"out{jobs}"
+        build_report(folder, out, jobs=jobs, explore_extras=True)
         outputs[jobs] = {p.relative_to(out): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}
+        writers[jobs] = set(pids.read_text().split())
+    assert writers[1] == {str(os.getpid())} and str(os.getpid()) not in writers[2]  # the pool wrote them
     assert len([p for p in outputs[2] if p.parts[0] == "figures"]) >= 6
     scripts = {p.name for p in outputs[2] if p.parts[:2] == ("explore", "runs")}
     assert scripts == {f"{r['run_id']}.js" for r in rows if r["status"] != "failed"}
+    page = outputs[2][Path("explore.html")].decode()
+    assert page.index("extra:extra_0") < page.index("extra:zz_0") < page.index("extra:extra_2")  # first seen
     assert outputs[1] == outputs[2]

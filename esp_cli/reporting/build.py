@@ -33,15 +33,15 @@ Hostile stores and folders (issue 19):
 
 from __future__ import annotations
 
-import functools
 import html
 import json
 import math
 import multiprocessing
 import os
 import shutil
+import threading
 from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -155,12 +155,22 @@ def _task(name: str, kwargs: dict) -> str:
     return str(tasks[name](**kwargs))
 
 
+def _start_figure_worker(parent: int) -> None:
+    """A figure process: Ctrl-C is the parent's to handle (the terminal sends SIGINT to the whole
+    group; an idle worker would print its own traceback), and it ends with the parent."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent(parent)
+
+
 @contextmanager
 def _rendering(tasks: list[tuple[str, dict]], jobs: int, progress: PROGRESS | None) -> Iterator[Callable]:
     """Render the figure tasks, in ``jobs`` forked processes when there are several, while the body of
-    the ``with`` runs; it gets a ``map`` over the same processes (the built-in map where figures are
-    drawn here), for the interactive view's run files: over half of a report's time on a 641-run
-    store when drawn after the figures in this process. The figures are all drawn on leaving."""
+    the ``with`` runs; it gets a ``map(function, *lists)`` over the same processes (the built-in map
+    where the figures are drawn here), for the interactive view's run files: over half of a report's
+    time on a 641-run store when written after the figures in this process. The figures are all drawn
+    on leaving. ``progress`` hears of each figure as it is drawn."""
     total = len(tasks)
     if progress:
         progress(0, total, "figures")
@@ -173,22 +183,49 @@ def _rendering(tasks: list[tuple[str, dict]], jobs: int, progress: PROGRESS | No
         yield map
         return
     context = multiprocessing.get_context("fork")
-    # the workers end with the report (kill -9 of it alone included), as a suite's do; they are forked
-    # at the first submit, before the body allocates anything
+    workers = min(jobs, total)
+    drawn, lock = [0], threading.Lock()
+
+    def tick(_future) -> None:  # on the pool's own thread, as each figure ends (rich's bar is thread-safe)
+        with lock:
+            drawn[0] += 1
+            if progress:
+                progress(drawn[0], total, "figures")
+
+    def run_map(function: Callable, *lists: list):  # queued behind the figures
+        chunk = max(1, min(16, len(lists[0]) // (4 * workers)))  # at least four chunks a worker
+        return pool.map(function, *lists, chunksize=chunk)
+
+    # the workers end with the report (kill -9 of it alone included), as a suite's do; they are all
+    # forked at the first submit (the fork context spawns them at once), before the body allocates
     with ProcessPoolExecutor(
-        max_workers=min(jobs, total), mp_context=context, initializer=die_with_parent, initargs=(os.getpid(),)
+        max_workers=workers, mp_context=context, initializer=_start_figure_worker, initargs=(os.getpid(),)
     ) as pool:
         futures = [pool.submit(_task, name, kwargs) for name, kwargs in tasks]
+        for future in futures:
+            future.add_done_callback(tick)
         try:
-            yield functools.partial(pool.map, chunksize=16)  # behind the figures in the pool's queue
+            yield run_map
         except BaseException:
-            for future in futures:
-                future.cancel()
+            pool.shutdown(wait=True, cancel_futures=True)  # the figures and the view's queued chunks
             raise
-        for k, future in enumerate(as_completed(futures), 1):
+        for future in futures:
             future.result()
-            if progress:
-                progress(k, total, "figures")
+
+
+def _counted(run_map: Callable, progress: PROGRESS | None, what: str) -> Callable:
+    """``run_map`` telling ``progress`` of each result as it arrives (in order)."""
+    if progress is None:
+        return run_map
+
+    def counted(function: Callable, *lists: list):
+        total = len(lists[0])
+        progress(0, total, what)
+        for k, result in enumerate(run_map(function, *lists), 1):
+            progress(k, total, what)
+            yield result
+
+    return counted
 
 
 # --------------------------------------------------------------------------- damaged runs
@@ -702,8 +739,6 @@ def build_report(
         if explore and all_groups:
             from .explore import write_explorer
 
-            if progress:
-                progress(0, 1, "time-series view")
             ordered = pd.concat([g.runs for g in all_groups]).drop_duplicates("run_id")  # none: every case's
             labels: dict[str, str] = {}
             for g in all_groups:
@@ -712,7 +747,14 @@ def build_report(
             colours = {r.run_id: _COLOURS.get(r.variant, "#888888") for r in ordered.itertuples()}
             initial = [rid for g in all_groups[:1] for rid in _representative(g)[0]["run_id"]]
             write_explorer(
-                store_dir, ordered, out_dir, labels, colours, initial=initial, extras=explore_extras, run_map=run_map
+                store_dir,
+                ordered,
+                out_dir,
+                labels,
+                colours,
+                initial=initial,
+                extras=explore_extras,
+                run_map=_counted(run_map, progress, "time-series view"),
             )
             explore_link = ' · <a href="explore.html">interactive time-series view</a>'
     for name, body in pages.items():
