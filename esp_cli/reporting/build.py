@@ -168,9 +168,9 @@ def _start_figure_worker(parent: int) -> None:
 def _rendering(tasks: list[tuple[str, dict]], jobs: int, progress: PROGRESS | None) -> Iterator[Callable]:
     """Render the figure tasks, in ``jobs`` forked processes when there are several, while the body of
     the ``with`` runs; it gets a ``map(function, *lists)`` over the same processes (the built-in map
-    where the figures are drawn here), for the interactive view's run files: over half of a report's
-    time on a 641-run store when written after the figures in this process. The figures are all drawn
-    on leaving. ``progress`` hears of each figure as it is drawn."""
+    where the figures are drawn here), for the interactive view's run files: about a third of a
+    641-run store's report (10 of 29-34 s) when written after the figures in this process. The figures
+    are all drawn on leaving. ``progress`` hears of each figure as it is drawn."""
     total = len(tasks)
     if progress:
         progress(0, total, "figures")
